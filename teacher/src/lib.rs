@@ -4,5 +4,11 @@
 //! demonstrations ([`synth`]). Transport-free: publishing a program over zenoh is
 //! the one place it touches the network.
 
+pub mod classify;
+pub mod cli;
 pub mod demo;
 pub mod synth;
+pub mod features;
+pub mod segment;
+pub mod signal;
+pub mod states;

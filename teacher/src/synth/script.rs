@@ -191,7 +191,7 @@ pub struct Noise {
 
 impl Noise {
     fn accel_sigma_mps2(self) -> f64 {
-        0.03 + 0.1 * self.force_rel
+        0.01 + 0.05 * self.force_rel
     }
     fn orientation_sigma_rad(self) -> f64 {
         (0.3 + 3.0 * self.force_rel).to_radians()

@@ -1,0 +1,64 @@
+//! The `teacher` command line: parsing arguments into the library's calls.
+
+mod answers;
+mod classify;
+mod import;
+mod input;
+mod segment;
+mod synth;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Exit status of a command that ran but found the task cannot be executed.
+pub const EXIT_NOT_EXECUTABLE: u8 = 3;
+
+/// Teach a fleet of small robots from one glove demonstration.
+#[derive(Debug, Parser)]
+#[command(name = "teacher", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Where a demonstration comes from (interchange: a glove CSV or a teaching MCAP).
+#[derive(Debug, Clone, clap::Args)]
+pub struct DemoArgs {
+    /// A glove log CSV, or a teaching-data MCAP written by `teacher import`.
+    pub demo: PathBuf,
+    /// Video frame times CSV (`frame,t_ms`), for a glove CSV; 30 fps assumed without.
+    #[arg(long)]
+    pub frames: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Synthesise one of the paper's four demonstrations.
+    Synth(synth::Args),
+    /// Import a glove log (and frame times, states) into a teaching-data MCAP file.
+    Import(import::Args),
+    /// Propose primitive-motion states from the data alone.
+    Segment(segment::Args),
+    /// Classify the task: manipulation style and bimanual class.
+    Classify(classify::Args),
+}
+
+/// Runs the command line; the binary's whole `main`.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Synth(a) => synth::run(a),
+        Command::Import(a) => import::run(a),
+        Command::Segment(a) => segment::run(a),
+        Command::Classify(a) => classify::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("teacher: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,47 @@
+//! `teacher synth`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+
+use manyhands_shared::PaperTask;
+
+use crate::synth::{DEFAULT_NOISE, SynthOptions, synthesize, write_to_dir};
+
+/// Arguments of `teacher synth`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// task1 (flip briefcase), task2 (flip scale, slips), task3 (lift scale), task4 (open chair).
+    #[arg(long)]
+    task: PaperTask,
+    /// Seed of every random draw.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Force-sensor error as a fraction, up to the glove's 0.3.
+    #[arg(long, default_value_t = DEFAULT_NOISE)]
+    noise: f64,
+    /// Directory for glove.csv, frames.csv and states.toml.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Runs `teacher synth`.
+pub fn run(a: Args) -> Result<ExitCode> {
+    let opts = SynthOptions { task: a.task, seed: a.seed, noise: a.noise };
+    let s = synthesize(opts)?;
+    let files = write_to_dir(&s, &a.out, opts).with_context(|| format!("cannot write into {}", a.out.display()))?;
+    println!(
+        "{}: {} — {} right + {} left glove samples, {} frames, {} states",
+        a.task,
+        a.task.description(),
+        s.log.right.len(),
+        s.log.left.len(),
+        s.frames.len(),
+        s.states.states.len()
+    );
+    for p in [files.glove, files.frames, files.states] {
+        println!("  wrote {}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

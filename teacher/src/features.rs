@@ -1,0 +1,172 @@
+//! What the allocation rules need from each state: force, grasp orientation, motion.
+
+use serde::Serialize;
+
+use manyhands_shared::Hand;
+use manyhands_shared::math::Vec3;
+use manyhands_shared::task::GraspOrientation;
+use manyhands_shared::teaching::{GloveSample, StateSpan, TeachingData};
+
+
+use crate::signal;
+
+/// A displacement shorter than this is "no motion", metres. Small robots replicate
+/// "the hand movement to the left, the right, up, and down" (§4.1.1); centimetres
+/// of hand tremor are not a direction.
+pub const MOTION_THRESHOLD_M: f64 = 0.04;
+
+/// A grasp is vertical when the glove's closing axis is within 45° of world z
+/// (interchange §1); we read "the world z axis" as the axis, either sign.
+pub const VERTICAL_COS: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// The measured facts of one state.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StateFeatures {
+    /// The hand.
+    pub hand: Hand,
+    /// The state's name.
+    pub name: String,
+    /// Start, ms.
+    pub start_ms: f64,
+    /// End, ms.
+    pub end_ms: f64,
+    /// Samples inside the state.
+    pub samples: usize,
+    /// Highest smoothed force inside the state, newtons.
+    pub peak_force_n: f64,
+    /// When the peak occurred, ms.
+    pub peak_at_ms: f64,
+    /// Mean smoothed force, newtons.
+    pub mean_force_n: f64,
+    /// Grasp orientation, judged over the samples carrying at least half the peak.
+    pub grasp: GraspOrientation,
+    /// Mean |cos| between the closing axis and world z over those samples.
+    pub closing_axis_z_cos: f64,
+    /// Hand displacement over the state, world frame, metres.
+    pub displacement_m: Vec3,
+    /// The displacement's direction as the paper reads it: `+x`, `-y`, `+x+z`, or `none`.
+    pub motion: String,
+    /// How far the glove turned between the state's start and end, degrees.
+    pub rotation_deg: f64,
+}
+
+/// Direction words for a displacement: each axis carrying at least 40 % of the
+/// displacement's length, largest first; `none` below [`MOTION_THRESHOLD_M`].
+pub fn motion_direction(d: Vec3) -> String {
+    let n = d.norm();
+    if n < MOTION_THRESHOLD_M {
+        return "none".into();
+    }
+    let mut axes: Vec<(f64, &str, f64)> =
+        vec![(d.x.abs(), "x", d.x), (d.y.abs(), "y", d.y), (d.z.abs(), "z", d.z)];
+    axes.sort_by(|a, b| b.0.total_cmp(&a.0));
+    axes.iter()
+        .filter(|(m, _, _)| *m >= 0.4 * n)
+        .map(|(_, name, v)| format!("{}{name}", if *v >= 0.0 { '+' } else { '-' }))
+        .collect()
+}
+
+/// Grasp orientation over `samples` with smoothed forces `force`, at or above half
+/// the peak: the samples where the hand is actually gripping.
+pub fn grasp_orientation(samples: &[GloveSample], force: &[f64]) -> (GraspOrientation, f64) {
+    let peak = force.iter().copied().fold(0.0, f64::max);
+    let cosines: Vec<f64> = samples
+        .iter()
+        .zip(force)
+        .filter(|(_, f)| **f >= 0.5 * peak)
+        .map(|(s, _)| s.closing_axis_world().z.abs())
+        .collect();
+    if cosines.is_empty() {
+        return (GraspOrientation::Horizontal, 0.0);
+    }
+    let mean = cosines.iter().sum::<f64>() / cosines.len() as f64;
+    let vertical = cosines.iter().filter(|c| **c >= VERTICAL_COS).count() * 2 >= cosines.len();
+    (if vertical { GraspOrientation::Vertical } else { GraspOrientation::Horizontal }, mean)
+}
+
+/// Per-hand signals computed once for a recording, shared by every state's features.
+#[derive(Debug, Clone)]
+pub struct Signals<'a> {
+    data: &'a TeachingData,
+    force: [Vec<f64>; 2],
+    velocity: [Vec<Vec3>; 2],
+}
+
+impl<'a> Signals<'a> {
+    /// Smoothed force and velocity of both hands.
+    pub fn new(data: &'a TeachingData) -> Signals<'a> {
+        Signals {
+            data,
+            force: [signal::smoothed_force(&data.left), signal::smoothed_force(&data.right)],
+            velocity: [signal::velocity(&data.left), signal::velocity(&data.right)],
+        }
+    }
+
+    /// The recording.
+    pub fn data(&self) -> &'a TeachingData {
+        self.data
+    }
+
+    /// Smoothed force of one hand, N, per sample.
+    pub fn force(&self, hand: Hand) -> &[f64] {
+        &self.force[hand.index()]
+    }
+
+    /// Velocity of one hand, m/s, per sample.
+    pub fn velocity(&self, hand: Hand) -> &[Vec3] {
+        &self.velocity[hand.index()]
+    }
+
+    /// Displacement of one hand between two times, metres, world frame.
+    pub fn displacement(&self, hand: Hand, start_ms: f64, end_ms: f64) -> Vec3 {
+        let stream = self.data.hand(hand);
+        signal::displacement_in(stream, self.velocity(hand), signal::range(stream, start_ms, end_ms))
+    }
+
+    /// Extracts the features of one state.
+    pub fn of_state(&self, state: &StateSpan) -> StateFeatures {
+        let stream = self.data.hand(state.hand);
+        let r = signal::range(stream, state.start_ms, state.end_ms);
+        let samples = &stream[r.clone()];
+        let force = &self.force(state.hand)[r];
+        let (peak_i, peak) = force
+            .iter()
+            .copied()
+            .enumerate()
+            .fold((0, 0.0), |acc, (i, f)| if f > acc.1 { (i, f) } else { acc });
+        let mean = if force.is_empty() { 0.0 } else { force.iter().sum::<f64>() / force.len() as f64 };
+        let (grasp, cos) = grasp_orientation(samples, force);
+        let displacement_m = self.displacement(state.hand, state.start_ms, state.end_ms);
+        let rotation_deg = match (samples.first(), samples.last()) {
+            (Some(a), Some(b)) => a.orientation.angle_to(b.orientation).to_degrees(),
+            _ => 0.0,
+        };
+        StateFeatures {
+            hand: state.hand,
+            name: state.name.clone(),
+            start_ms: state.start_ms,
+            end_ms: state.end_ms,
+            samples: samples.len(),
+            peak_force_n: peak,
+            peak_at_ms: samples.get(peak_i).map(|s| s.t_ms).unwrap_or(state.start_ms),
+            mean_force_n: mean,
+            grasp,
+            closing_axis_z_cos: cos,
+            motion: motion_direction(displacement_m),
+            displacement_m,
+            rotation_deg,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn direction_words_name_the_dominant_axes() {
+        assert_eq!(motion_direction(Vec3::new(0.3, 0.0, 0.3)), "+x+z");
+        assert_eq!(motion_direction(Vec3::new(0.0, -0.2, 0.01)), "-y");
+        assert_eq!(motion_direction(Vec3::new(0.01, 0.0, 0.02)), "none");
+    }
+}
