@@ -1,1 +1,5 @@
-//! placeholder
+//! The fleet launcher: `fleet run TASK` takes a paper task (or a demonstration
+//! directory) through the teacher and, as the runtime grows, through the world, the
+//! master and one agent per robot.
+
+pub mod cli;

@@ -49,7 +49,8 @@ impl RobotType {
 
     /// Lift travel in metres, with the default applied.
     pub fn lift_travel_m(&self) -> f64 {
-        self.lift_travel_m.unwrap_or(if self.dof >= 3 { 0.35 } else { 0.0 })
+        self.lift_travel_m
+            .unwrap_or(if self.dof >= 3 { 0.35 } else { 0.0 })
     }
 
     /// Top base speed in m/s, with the default applied.
@@ -186,9 +187,14 @@ impl Catalog {
                 reason,
             };
             let valid_name = !t.name.is_empty()
-                && t.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+                && t.name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_');
             if !valid_name {
-                return Err(invalid("name", "must be non-empty ASCII letters, digits or '_'".into()));
+                return Err(invalid(
+                    "name",
+                    "must be non-empty ASCII letters, digits or '_'".into(),
+                ));
             }
             if !names.insert(t.name.clone()) {
                 return Err(invalid("name", "appears twice in the catalog".into()));
@@ -197,20 +203,32 @@ impl Catalog {
                 if v.is_finite() && v > 0.0 {
                     Ok(())
                 } else {
-                    Err(invalid(field, format!("must be a positive number, got {v}")))
+                    Err(invalid(
+                        field,
+                        format!("must be a positive number, got {v}"),
+                    ))
                 }
             };
             positive("grasp_force_n", t.grasp_force_n)?;
             if !(t.max_lift_kg.is_finite() && t.max_lift_kg >= 0.0) {
-                return Err(invalid("max_lift_kg", format!("must be ≥ 0, got {}", t.max_lift_kg)));
+                return Err(invalid(
+                    "max_lift_kg",
+                    format!("must be ≥ 0, got {}", t.max_lift_kg),
+                ));
             }
             if !(1..=12).contains(&t.dof) {
-                return Err(invalid("dof", format!("must be between 1 and 12, got {}", t.dof)));
+                return Err(invalid(
+                    "dof",
+                    format!("must be between 1 and 12, got {}", t.dof),
+                ));
             }
             if let Some(v) = t.lift_travel_m
                 && !(v.is_finite() && (0.0..=2.0).contains(&v))
             {
-                return Err(invalid("lift_travel_m", format!("must be within 0..=2 m, got {v}")));
+                return Err(invalid(
+                    "lift_travel_m",
+                    format!("must be within 0..=2 m, got {v}"),
+                ));
             }
             if let Some(v) = t.max_speed_mps {
                 positive("max_speed_mps", v)?;
@@ -220,7 +238,9 @@ impl Catalog {
             }
         }
         if self.total_robots() == 0 {
-            return Err(CatalogError::NoRobots { path: origin.to_string() });
+            return Err(CatalogError::NoRobots {
+                path: origin.to_string(),
+            });
         }
         Ok(())
     }
@@ -316,7 +336,10 @@ mobile = true
     fn negative_force_limit_is_refused() {
         let text = "[[robot_type]]\nname='x'\ncount=1\ngripper='vertical'\ngrasp_force_n=-4.0\nmax_lift_kg=1.0\ndof=3\nmobile=true\n";
         let e = Catalog::parse(text, "c.toml").unwrap_err().to_string();
-        assert!(e.contains("robot_type[0]") && e.contains("grasp_force_n"), "{e}");
+        assert!(
+            e.contains("robot_type[0]") && e.contains("grasp_force_n"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -324,6 +347,9 @@ mobile = true
         let text = "[[robot_type]]\nname='x'\ncount=0\ngripper='vertical'\ngrasp_force_n=4.0\nmax_lift_kg=1.0\ndof=3\nmobile=true\n";
         let e = Catalog::parse(text, "c.toml").unwrap_err();
         assert!(matches!(e, CatalogError::NoRobots { .. }), "{e}");
-        assert!(matches!(Catalog::parse("", "e.toml"), Err(CatalogError::NoRobots { .. })));
+        assert!(matches!(
+            Catalog::parse("", "e.toml"),
+            Err(CatalogError::NoRobots { .. })
+        ));
     }
 }

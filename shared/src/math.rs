@@ -18,13 +18,29 @@ pub struct Vec3 {
 
 impl Vec3 {
     /// The zero vector.
-    pub const ZERO: Vec3 = Vec3 { x: 0.0, y: 0.0, z: 0.0 };
+    pub const ZERO: Vec3 = Vec3 {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+    };
     /// World or glove x axis.
-    pub const X: Vec3 = Vec3 { x: 1.0, y: 0.0, z: 0.0 };
+    pub const X: Vec3 = Vec3 {
+        x: 1.0,
+        y: 0.0,
+        z: 0.0,
+    };
     /// World or glove y axis.
-    pub const Y: Vec3 = Vec3 { x: 0.0, y: 1.0, z: 0.0 };
+    pub const Y: Vec3 = Vec3 {
+        x: 0.0,
+        y: 1.0,
+        z: 0.0,
+    };
     /// World or glove z axis.
-    pub const Z: Vec3 = Vec3 { x: 0.0, y: 0.0, z: 1.0 };
+    pub const Z: Vec3 = Vec3 {
+        x: 0.0,
+        y: 0.0,
+        z: 1.0,
+    };
 
     /// Builds a vector from its components.
     pub const fn new(x: f64, y: f64, z: f64) -> Vec3 {
@@ -32,7 +48,11 @@ impl Vec3 {
     }
     /// From an `[x, y, z]` array.
     pub const fn from_array(a: [f64; 3]) -> Vec3 {
-        Vec3 { x: a[0], y: a[1], z: a[2] }
+        Vec3 {
+            x: a[0],
+            y: a[1],
+            z: a[2],
+        }
     }
     /// As an `[x, y, z]` array.
     pub const fn to_array(self) -> [f64; 3] {
@@ -59,11 +79,11 @@ impl Vec3 {
         Vec3::new(self.x * k, self.y * k, self.z * k)
     }
     /// Componentwise sum.
-    pub fn add(self, o: Vec3) -> Vec3 {
+    pub fn plus(self, o: Vec3) -> Vec3 {
         Vec3::new(self.x + o.x, self.y + o.y, self.z + o.z)
     }
     /// Componentwise difference.
-    pub fn sub(self, o: Vec3) -> Vec3 {
+    pub fn minus(self, o: Vec3) -> Vec3 {
         Vec3::new(self.x - o.x, self.y - o.y, self.z - o.z)
     }
     /// True when every component is finite.
@@ -93,7 +113,12 @@ impl Default for Quat {
 
 impl Quat {
     /// No rotation.
-    pub const IDENTITY: Quat = Quat { w: 1.0, x: 0.0, y: 0.0, z: 0.0 };
+    pub const IDENTITY: Quat = Quat {
+        w: 1.0,
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+    };
 
     /// Builds a quaternion from its components (not normalised).
     pub const fn new(w: f64, x: f64, y: f64, z: f64) -> Quat {
@@ -126,7 +151,7 @@ impl Quat {
     }
 
     /// Hamilton product `self * o` (apply `o` first, then `self`).
-    pub fn mul(self, o: Quat) -> Quat {
+    pub fn compose(self, o: Quat) -> Quat {
         Quat::new(
             self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
             self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
@@ -145,7 +170,7 @@ impl Quat {
         // v' = v + 2w (q × v) + 2 q × (q × v), with q the vector part.
         let q = Vec3::new(self.x, self.y, self.z);
         let t = q.cross(v).scale(2.0);
-        v.add(t.scale(self.w)).add(q.cross(t))
+        v.plus(t.scale(self.w)).plus(q.cross(t))
     }
 
     /// Angle of the rotation taking `self` to `o`, radians in `[0, π]`.
@@ -157,6 +182,34 @@ impl Quat {
     /// True when every component is finite.
     pub fn is_finite(self) -> bool {
         self.w.is_finite() && self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+}
+
+impl std::ops::Add for Vec3 {
+    type Output = Vec3;
+    fn add(self, o: Vec3) -> Vec3 {
+        self.plus(o)
+    }
+}
+
+impl std::ops::Sub for Vec3 {
+    type Output = Vec3;
+    fn sub(self, o: Vec3) -> Vec3 {
+        self.minus(o)
+    }
+}
+
+impl std::ops::Mul<f64> for Vec3 {
+    type Output = Vec3;
+    fn mul(self, k: f64) -> Vec3 {
+        self.scale(k)
+    }
+}
+
+impl std::ops::Mul for Quat {
+    type Output = Quat;
+    fn mul(self, o: Quat) -> Quat {
+        self.compose(o)
     }
 }
 
@@ -176,9 +229,9 @@ mod tests {
         let a = Quat::from_axis_angle(Vec3::Z, 0.3);
         let b = Quat::from_axis_angle(Vec3::X, 0.7);
         let v = Vec3::new(0.2, -1.0, 0.5);
-        let lhs = a.mul(b).rotate(v);
+        let lhs = a.compose(b).rotate(v);
         let rhs = a.rotate(b.rotate(v));
-        assert!(lhs.sub(rhs).norm() < 1e-12);
-        assert!((a.mul(a.conjugate()).w - 1.0).abs() < 1e-12);
+        assert!(lhs.minus(rhs).norm() < 1e-12);
+        assert!((a.compose(a.conjugate()).w - 1.0).abs() < 1e-12);
     }
 }

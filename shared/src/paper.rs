@@ -21,7 +21,12 @@ pub enum PaperTask {
 
 impl PaperTask {
     /// All four, in order.
-    pub const ALL: [PaperTask; 4] = [PaperTask::Task1, PaperTask::Task2, PaperTask::Task3, PaperTask::Task4];
+    pub const ALL: [PaperTask; 4] = [
+        PaperTask::Task1,
+        PaperTask::Task2,
+        PaperTask::Task3,
+        PaperTask::Task4,
+    ];
 
     /// `task1` … `task4`.
     pub fn as_str(self) -> &'static str {

@@ -129,9 +129,15 @@ pub fn classify(signals: &Signals<'_>, states: &StatesFile, answers: Answers) ->
     let mut hands_used = Vec::new();
     for hand in Hand::BOTH {
         let acting = states.of_hand(hand).any(|s| !s.is_reserved());
-        let peak = features.iter().filter(|f| f.hand == hand).map(|f| f.peak_force_n).fold(0.0, f64::max);
+        let peak = features
+            .iter()
+            .filter(|f| f.hand == hand)
+            .map(|f| f.peak_force_n)
+            .fold(0.0, f64::max);
         if acting && peak >= HAND_FORCE_N {
-            reasons.push(format!("the {hand} hand is used: its states reach {peak:.1} N (≥ {HAND_FORCE_N} N)"));
+            reasons.push(format!(
+                "the {hand} hand is used: its states reach {peak:.1} N (≥ {HAND_FORCE_N} N)"
+            ));
             hands_used.push(hand);
         } else if acting {
             reasons.push(format!("the {hand} hand has states but never exceeds {HAND_FORCE_N} N ({peak:.1} N): not used"));
@@ -156,7 +162,12 @@ pub fn classify(signals: &Signals<'_>, states: &StatesFile, answers: Answers) ->
             .iter()
             .map(|&h| {
                 let stream = data.hand(h);
-                intervals(stream.iter().zip(signals.force(h)).map(|(s, f)| (s.t_ms, *f >= GRIP_N)))
+                intervals(
+                    stream
+                        .iter()
+                        .zip(signals.force(h))
+                        .map(|(s, f)| (s.t_ms, *f >= GRIP_N)),
+                )
             })
             .collect();
         both_grip_ms = intersect(&grips[0], &grips[1]);
@@ -171,10 +182,10 @@ pub fn classify(signals: &Signals<'_>, states: &StatesFile, answers: Answers) ->
                 both_grip_ms
                     .iter()
                     .map(|w| signals.displacement(h, w[0], w[1]))
-                    .fold(manyhands_shared::Vec3::ZERO, |a, b| a.add(b))
+                    .fold(manyhands_shared::Vec3::ZERO, |a, b| a.plus(b))
             };
             let (dr, dl) = (disp(Hand::Right), disp(Hand::Left));
-            let relative = dr.sub(dl).norm();
+            let relative = dr.minus(dl).norm();
             let common = 0.5 * (dr.norm() + dl.norm());
             grip_displacement_m = Some([dr.to_array(), dl.to_array()]);
             relative_motion_m = Some(relative);
@@ -186,7 +197,11 @@ pub fn classify(signals: &Signals<'_>, states: &StatesFile, answers: Answers) ->
                 RIGID_ABS_M.max(RIGID_SHARE * common),
                 if rigid { "symmetric coordinated (a closed kinematic chain)" } else { "asymmetric coordinated (the hands move relative to each other)" }
             ));
-            if rigid { BimanualClass::Symmetric } else { BimanualClass::Asymmetric }
+            if rigid {
+                BimanualClass::Symmetric
+            } else {
+                BimanualClass::Asymmetric
+            }
         }
     };
     let style_index = match style {
@@ -194,7 +209,11 @@ pub fn classify(signals: &Signals<'_>, states: &StatesFile, answers: Answers) ->
         ManipulationStyle::FlipNonSlip => 2,
         ManipulationStyle::FlipSlip => 3,
     };
-    let table1_column = if hands_used.len() >= 2 { 3 + style_index } else { style_index };
+    let table1_column = if hands_used.len() >= 2 {
+        3 + style_index
+    } else {
+        style_index
+    };
     Classification {
         hands_used,
         style,

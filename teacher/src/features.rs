@@ -7,7 +7,6 @@ use manyhands_shared::math::Vec3;
 use manyhands_shared::task::GraspOrientation;
 use manyhands_shared::teaching::{GloveSample, StateSpan, TeachingData};
 
-
 use crate::signal;
 
 /// A displacement shorter than this is "no motion", metres. Small robots replicate
@@ -57,8 +56,11 @@ pub fn motion_direction(d: Vec3) -> String {
     if n < MOTION_THRESHOLD_M {
         return "none".into();
     }
-    let mut axes: Vec<(f64, &str, f64)> =
-        vec![(d.x.abs(), "x", d.x), (d.y.abs(), "y", d.y), (d.z.abs(), "z", d.z)];
+    let mut axes: Vec<(f64, &str, f64)> = vec![
+        (d.x.abs(), "x", d.x),
+        (d.y.abs(), "y", d.y),
+        (d.z.abs(), "z", d.z),
+    ];
     axes.sort_by(|a, b| b.0.total_cmp(&a.0));
     axes.iter()
         .filter(|(m, _, _)| *m >= 0.4 * n)
@@ -81,7 +83,14 @@ pub fn grasp_orientation(samples: &[GloveSample], force: &[f64]) -> (GraspOrient
     }
     let mean = cosines.iter().sum::<f64>() / cosines.len() as f64;
     let vertical = cosines.iter().filter(|c| **c >= VERTICAL_COS).count() * 2 >= cosines.len();
-    (if vertical { GraspOrientation::Vertical } else { GraspOrientation::Horizontal }, mean)
+    (
+        if vertical {
+            GraspOrientation::Vertical
+        } else {
+            GraspOrientation::Horizontal
+        },
+        mean,
+    )
 }
 
 /// Per-hand signals computed once for a recording, shared by every state's features.
@@ -97,7 +106,10 @@ impl<'a> Signals<'a> {
     pub fn new(data: &'a TeachingData) -> Signals<'a> {
         Signals {
             data,
-            force: [signal::smoothed_force(&data.left), signal::smoothed_force(&data.right)],
+            force: [
+                signal::smoothed_force(&data.left),
+                signal::smoothed_force(&data.right),
+            ],
             velocity: [signal::velocity(&data.left), signal::velocity(&data.right)],
         }
     }
@@ -120,7 +132,11 @@ impl<'a> Signals<'a> {
     /// Displacement of one hand between two times, metres, world frame.
     pub fn displacement(&self, hand: Hand, start_ms: f64, end_ms: f64) -> Vec3 {
         let stream = self.data.hand(hand);
-        signal::displacement_in(stream, self.velocity(hand), signal::range(stream, start_ms, end_ms))
+        signal::displacement_in(
+            stream,
+            self.velocity(hand),
+            signal::range(stream, start_ms, end_ms),
+        )
     }
 
     /// Extracts the features of one state.
@@ -134,7 +150,11 @@ impl<'a> Signals<'a> {
             .copied()
             .enumerate()
             .fold((0, 0.0), |acc, (i, f)| if f > acc.1 { (i, f) } else { acc });
-        let mean = if force.is_empty() { 0.0 } else { force.iter().sum::<f64>() / force.len() as f64 };
+        let mean = if force.is_empty() {
+            0.0
+        } else {
+            force.iter().sum::<f64>() / force.len() as f64
+        };
         let (grasp, cos) = grasp_orientation(samples, force);
         let displacement_m = self.displacement(state.hand, state.start_ms, state.end_ms);
         let rotation_deg = match (samples.first(), samples.last()) {
@@ -148,7 +168,10 @@ impl<'a> Signals<'a> {
             end_ms: state.end_ms,
             samples: samples.len(),
             peak_force_n: peak,
-            peak_at_ms: samples.get(peak_i).map(|s| s.t_ms).unwrap_or(state.start_ms),
+            peak_at_ms: samples
+                .get(peak_i)
+                .map(|s| s.t_ms)
+                .unwrap_or(state.start_ms),
             mean_force_n: mean,
             grasp,
             closing_axis_z_cos: cos,

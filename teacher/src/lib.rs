@@ -7,8 +7,8 @@
 pub mod classify;
 pub mod cli;
 pub mod demo;
-pub mod synth;
 pub mod features;
 pub mod segment;
 pub mod signal;
 pub mod states;
+pub mod synth;

@@ -56,7 +56,11 @@ pub fn rate(samples: &[GloveSample], v: &[f64], half: usize) -> Vec<f64> {
             let lo = i.saturating_sub(half);
             let hi = (i + half).min(n.saturating_sub(1));
             let dt_s = (samples[hi].t_ms - samples[lo].t_ms) / 1000.0;
-            if dt_s > 0.0 { (v[hi] - v[lo]) / dt_s } else { 0.0 }
+            if dt_s > 0.0 {
+                (v[hi] - v[lo]) / dt_s
+            } else {
+                0.0
+            }
         })
         .collect()
 }
@@ -65,8 +69,14 @@ pub fn rate(samples: &[GloveSample], v: &[f64], half: usize) -> Vec<f64> {
 /// [`STILL_FACTOR`] of the recording's noise floor (its 10th percentile), in runs of
 /// at least [`STILL_MIN_SAMPLES`].
 pub fn still_mask(samples: &[GloveSample]) -> Vec<bool> {
-    let energy: Vec<f64> = samples.iter().map(|s| s.accel_world_mps2.dot(s.accel_world_mps2)).collect();
-    let rms: Vec<f64> = moving_average(&energy, STILL_HALF).iter().map(|e| e.sqrt()).collect();
+    let energy: Vec<f64> = samples
+        .iter()
+        .map(|s| s.accel_world_mps2.dot(s.accel_world_mps2))
+        .collect();
+    let rms: Vec<f64> = moving_average(&energy, STILL_HALF)
+        .iter()
+        .map(|e| e.sqrt())
+        .collect();
     if rms.is_empty() {
         return Vec::new();
     }
@@ -120,15 +130,22 @@ pub fn velocity(samples: &[GloveSample]) -> Vec<Vec3> {
         let mut raw = vec![Vec3::ZERO; end - start + 1];
         for k in start + 1..=end {
             let h = (samples[k].t_ms - samples[k - 1].t_ms) / 1000.0;
-            let a = samples[k - 1].accel_world_mps2.add(samples[k].accel_world_mps2).scale(0.5);
-            acc = acc.add(a.scale(h));
+            let a = samples[k - 1]
+                .accel_world_mps2
+                .plus(samples[k].accel_world_mps2)
+                .scale(0.5);
+            acc = acc.plus(a.scale(h));
             raw[k - start] = acc;
         }
         let span = (samples[end].t_ms - samples[start].t_ms).max(1e-9);
         let closes = j < n;
         for k in start..=end {
-            let drift = if closes { acc.scale((samples[k].t_ms - samples[start].t_ms) / span) } else { Vec3::ZERO };
-            v[k] = raw[k - start].sub(drift);
+            let drift = if closes {
+                acc.scale((samples[k].t_ms - samples[start].t_ms) / span)
+            } else {
+                Vec3::ZERO
+            };
+            v[k] = raw[k - start].minus(drift);
         }
         if closes {
             v[end] = Vec3::ZERO;
@@ -144,7 +161,7 @@ pub fn displacement_in(samples: &[GloveSample], v: &[Vec3], range: std::ops::Ran
     let mut x = Vec3::ZERO;
     for k in range.start + 1..range.end.min(samples.len()) {
         let h = (samples[k].t_ms - samples[k - 1].t_ms) / 1000.0;
-        x = x.add(v[k - 1].add(v[k]).scale(0.5 * h));
+        x = x.plus(v[k - 1].plus(v[k]).scale(0.5 * h));
     }
     x
 }
@@ -163,17 +180,17 @@ pub fn displacement(samples: &[GloveSample]) -> Vec3 {
     vs.push(Vec3::ZERO);
     for w in samples.windows(2) {
         let dt = (w[1].t_ms - w[0].t_ms) / 1000.0;
-        let a = w[0].accel_world_mps2.add(w[1].accel_world_mps2).scale(0.5);
-        v = v.add(a.scale(dt));
+        let a = w[0].accel_world_mps2.plus(w[1].accel_world_mps2).scale(0.5);
+        v = v.plus(a.scale(dt));
         vs.push(v);
     }
     let span = (samples[samples.len() - 1].t_ms - t0).max(1e-9);
     let v_end = v;
     let mut x = Vec3::ZERO;
-    let detrended = |i: usize| vs[i].sub(v_end.scale((samples[i].t_ms - t0) / span));
+    let detrended = |i: usize| vs[i].minus(v_end.scale((samples[i].t_ms - t0) / span));
     for i in 1..samples.len() {
         let dt = (samples[i].t_ms - samples[i - 1].t_ms) / 1000.0;
-        x = x.add(detrended(i - 1).add(detrended(i)).scale(0.5 * dt));
+        x = x.plus(detrended(i - 1).plus(detrended(i)).scale(0.5 * dt));
     }
     x
 }

@@ -65,22 +65,33 @@ pub enum StatesError {
 
 /// Parses states text; `origin` names it in errors.
 pub fn parse_states(text: &str, origin: &str) -> Result<StatesFile, StatesError> {
-    toml::from_str(text)
-        .map_err(|e| StatesError::Parse { path: origin.into(), message: e.to_string().trim_end().to_string() })
+    toml::from_str(text).map_err(|e| StatesError::Parse {
+        path: origin.into(),
+        message: e.to_string().trim_end().to_string(),
+    })
 }
 
 /// Reads a states file.
 pub fn load_states(path: &Path) -> Result<StatesFile, StatesError> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| StatesError::Io { path: origin.clone(), reason: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| StatesError::Io {
+        path: origin.clone(),
+        reason: e.to_string(),
+    })?;
     parse_states(&text, &origin)
 }
 
 /// Checks every state against the recording. States may come in any order; within
 /// a hand they must not overlap.
-pub fn validate_states(states: &StatesFile, data: &TeachingData, origin: &str) -> Result<(), StatesError> {
+pub fn validate_states(
+    states: &StatesFile,
+    data: &TeachingData,
+    origin: &str,
+) -> Result<(), StatesError> {
     if states.states.is_empty() {
-        return Err(StatesError::NoStates { path: origin.into() });
+        return Err(StatesError::NoStates {
+            path: origin.into(),
+        });
     }
     let fail = |i: usize, s: &StateSpan, reason: String| StatesError::State {
         path: origin.into(),
@@ -91,7 +102,10 @@ pub fn validate_states(states: &StatesFile, data: &TeachingData, origin: &str) -
         end_ms: s.end_ms,
         reason,
     };
-    let forces = [signal::smoothed_force(&data.left), signal::smoothed_force(&data.right)];
+    let forces = [
+        signal::smoothed_force(&data.left),
+        signal::smoothed_force(&data.right),
+    ];
     for (i, s) in states.states.iter().enumerate() {
         if s.name.trim().is_empty() {
             return Err(fail(i, s, "the state has no name".into()));
@@ -101,7 +115,11 @@ pub fn validate_states(states: &StatesFile, data: &TeachingData, origin: &str) -
         }
         let stream = data.hand(s.hand);
         let (Some(first), Some(last)) = (stream.first(), stream.last()) else {
-            return Err(fail(i, s, format!("the recording has no {} glove samples", s.hand)));
+            return Err(fail(
+                i,
+                s,
+                format!("the recording has no {} glove samples", s.hand),
+            ));
         };
         if s.start_ms < first.t_ms - EDGE_TOLERANCE_MS || s.end_ms > last.t_ms + EDGE_TOLERANCE_MS {
             return Err(fail(
@@ -115,7 +133,10 @@ pub fn validate_states(states: &StatesFile, data: &TeachingData, origin: &str) -
         }
         if !s.is_reserved() {
             let r = signal::range(stream, s.start_ms, s.end_ms);
-            let peak = forces[s.hand.index()][r].iter().copied().fold(0.0, f64::max);
+            let peak = forces[s.hand.index()][r]
+                .iter()
+                .copied()
+                .fold(0.0, f64::max);
             if peak < APPLIED_FORCE_N {
                 return Err(fail(
                     i,
@@ -131,7 +152,9 @@ pub fn validate_states(states: &StatesFile, data: &TeachingData, origin: &str) -
     let mut order: Vec<usize> = (0..states.states.len()).collect();
     order.sort_by(|&a, &b| {
         let (sa, sb) = (&states.states[a], &states.states[b]);
-        sa.hand.cmp(&sb.hand).then(sa.start_ms.total_cmp(&sb.start_ms))
+        sa.hand
+            .cmp(&sb.hand)
+            .then(sa.start_ms.total_cmp(&sb.start_ms))
     });
     for w in order.windows(2) {
         let (a, b) = (&states.states[w[0]], &states.states[w[1]]);
@@ -139,7 +162,13 @@ pub fn validate_states(states: &StatesFile, data: &TeachingData, origin: &str) -
             return Err(fail(
                 w[1],
                 b,
-                format!("overlaps state {} ({:?}, {}–{} ms) of the same hand", w[0] + 1, a.name, a.start_ms, a.end_ms),
+                format!(
+                    "overlaps state {} ({:?}, {}–{} ms) of the same hand",
+                    w[0] + 1,
+                    a.name,
+                    a.start_ms,
+                    a.end_ms
+                ),
             ));
         }
     }
@@ -172,7 +201,13 @@ mod tests {
                 .collect::<Vec<_>>()
         };
         TeachingData {
-            right: stream(Hand::Right, |t| if (1000.0..2000.0).contains(&t) { 20.0 } else { 0.1 }),
+            right: stream(Hand::Right, |t| {
+                if (1000.0..2000.0).contains(&t) {
+                    20.0
+                } else {
+                    0.1
+                }
+            }),
             left: stream(Hand::Left, |_| 0.1),
             ..TeachingData::default()
         }
@@ -191,13 +226,19 @@ mod tests {
 
     #[test]
     fn state_with_no_force_is_rejected() {
-        let e = check("[[states]]\nhand='left'\nname='grasp'\nstart_ms=1000\nend_ms=1900\n").unwrap_err().to_string();
-        assert!(e.contains("s.toml") && e.contains("grasp") && e.contains("no force applied"), "{e}");
+        let e = check("[[states]]\nhand='left'\nname='grasp'\nstart_ms=1000\nend_ms=1900\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.toml") && e.contains("grasp") && e.contains("no force applied"),
+            "{e}"
+        );
     }
 
     #[test]
     fn idle_without_force_is_accepted() {
-        check("[[states]]\nhand='left'\nname='Idle'\nstart_ms=0\nend_ms=1900\n").expect("Idle needs no force");
+        check("[[states]]\nhand='left'\nname='Idle'\nstart_ms=0\nend_ms=1900\n")
+            .expect("Idle needs no force");
     }
 
     #[test]
@@ -207,24 +248,36 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("state 2") && e.contains("overlaps state 1"), "{e}");
+        assert!(
+            e.contains("state 2") && e.contains("overlaps state 1"),
+            "{e}"
+        );
     }
 
     #[test]
     fn unknown_hand_is_rejected_with_its_line() {
-        let e = check("[[states]]\nhand='middle'\nname='a'\nstart_ms=1000\nend_ms=1500\n").unwrap_err().to_string();
-        assert!(e.contains("s.toml") && e.contains("middle") && e.contains("line 2"), "{e}");
+        let e = check("[[states]]\nhand='middle'\nname='a'\nstart_ms=1000\nend_ms=1500\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.toml") && e.contains("middle") && e.contains("line 2"),
+            "{e}"
+        );
     }
 
     #[test]
     fn state_outside_the_recording_is_rejected() {
-        let e = check("[[states]]\nhand='right'\nname='a'\nstart_ms=1000\nend_ms=9000\n").unwrap_err().to_string();
+        let e = check("[[states]]\nhand='right'\nname='a'\nstart_ms=1000\nend_ms=9000\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("outside the recording"), "{e}");
     }
 
     #[test]
     fn unknown_field_is_rejected() {
-        let e = check("[[states]]\nhand='right'\nname='a'\nstart=1000\nend_ms=1500\n").unwrap_err().to_string();
+        let e = check("[[states]]\nhand='right'\nname='a'\nstart=1000\nend_ms=1500\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("start"), "{e}");
     }
 }

@@ -20,7 +20,9 @@ fn agreement(task: PaperTask, seed: u64, noise: f64) -> (f64, usize, String) {
             m.truth.start_ms,
             m.truth.end_ms,
             m.iou,
-            m.proposed.as_ref().map(|p| (p.name.clone(), p.start_ms, p.end_ms))
+            m.proposed
+                .as_ref()
+                .map(|p| (p.name.clone(), p.start_ms, p.end_ms))
         ));
     }
     (c.mean_iou, c.missed_grasps.len(), report)
@@ -32,7 +34,10 @@ fn proposals_agree_with_ground_truth_on_every_paper_task() {
         for seed in [1, 2, 3] {
             let (mean, missed, report) = agreement(task, seed, DEFAULT_NOISE);
             eprintln!("{task} seed {seed}: mean IoU {mean:.3}, missed grasps {missed}\n{report}");
-            assert!(mean >= 0.8, "{task} seed {seed}: mean IoU {mean:.3} < 0.8\n{report}");
+            assert!(
+                mean >= 0.8,
+                "{task} seed {seed}: mean IoU {mean:.3} < 0.8\n{report}"
+            );
             assert_eq!(missed, 0, "{task} seed {seed}: missed a grasp\n{report}");
         }
     }

@@ -1,1 +1,137 @@
-//! placeholder
+//! Helpers for the end-to-end tests: finding the workspace's binaries, running them
+//! with a bound on time, killing children on drop, and calling the independent
+//! Python readers.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// Path of a binary built from this workspace (`teacher`, `master`, `fleet`, ...),
+/// in the same target directory as the running test.
+pub fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    // target/<profile>/deps/<test>-<hash>  →  target/<profile>/<name>
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target profile directory");
+    let p = dir.join(name);
+    assert!(
+        p.exists(),
+        "binary {} is not built (run the tests through `cargo test --workspace`)",
+        p.display()
+    );
+    p
+}
+
+/// The Python interpreter with the independent readers installed (`MANYHANDS_PYTHON`,
+/// set by `.ci/run`; `python3` otherwise).
+pub fn python() -> PathBuf {
+    std::env::var_os("MANYHANDS_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("python3"))
+}
+
+/// Path of a helper script in `tests/python/`.
+pub fn python_script(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("python")
+        .join(name)
+}
+
+/// What a finished command printed and how it ended.
+#[derive(Debug)]
+pub struct Output {
+    /// Exit status.
+    pub status: ExitStatus,
+    /// Standard output.
+    pub stdout: String,
+    /// Standard error.
+    pub stderr: String,
+}
+
+impl Output {
+    /// Panics with both streams unless the command succeeded.
+    pub fn assert_success(&self) -> &Self {
+        assert!(
+            self.status.success(),
+            "command failed: {:?}\nstdout:\n{}\nstderr:\n{}",
+            self.status,
+            self.stdout,
+            self.stderr
+        );
+        self
+    }
+    /// Exit code (`None` when killed by a signal).
+    pub fn code(&self) -> Option<i32> {
+        self.status.code()
+    }
+}
+
+/// A child process that is killed when dropped.
+#[derive(Debug)]
+pub struct ChildGuard(pub Option<Child>);
+
+impl ChildGuard {
+    /// Spawns `cmd`.
+    pub fn spawn(cmd: &mut Command) -> ChildGuard {
+        ChildGuard(Some(
+            cmd.spawn()
+                .unwrap_or_else(|e| panic!("cannot start {cmd:?}: {e}")),
+        ))
+    }
+    /// The child.
+    pub fn child(&mut self) -> &mut Child {
+        self.0.as_mut().expect("child present until drop")
+    }
+    /// Waits for the child to exit, at most `timeout`; kills it and panics past that.
+    pub fn wait_timeout(&mut self, timeout: Duration) -> ExitStatus {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child().try_wait().expect("try_wait") {
+                return status;
+            }
+            if Instant::now() >= deadline {
+                let _ = self.child().kill();
+                let _ = self.child().wait();
+                panic!("process did not finish within {timeout:?}");
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.0.take()
+            && c.try_wait().ok().flatten().is_none()
+        {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Runs `cmd` to completion within `timeout`, capturing its output.
+pub fn run(cmd: &mut Command, timeout: Duration) -> Output {
+    let dir = tempfile::tempdir().expect("temp dir for output");
+    let (out_p, err_p) = (dir.path().join("stdout"), dir.path().join("stderr"));
+    let out = std::fs::File::create(&out_p).expect("stdout file");
+    let err = std::fs::File::create(&err_p).expect("stderr file");
+    cmd.stdin(Stdio::null()).stdout(out).stderr(err);
+    let mut child = ChildGuard::spawn(cmd);
+    let status = child.wait_timeout(timeout);
+    Output {
+        status,
+        stdout: std::fs::read_to_string(&out_p).unwrap_or_default(),
+        stderr: std::fs::read_to_string(&err_p).unwrap_or_default(),
+    }
+}
+
+/// Runs `teacher ARGS...` with a one-minute bound.
+pub fn teacher(args: &[&str]) -> Output {
+    run(
+        Command::new(bin("teacher")).args(args),
+        Duration::from_secs(60),
+    )
+}

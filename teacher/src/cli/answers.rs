@@ -45,7 +45,13 @@ fn ask(question: &str) -> Result<bool> {
     bail!("no valid answer to {question:?}")
 }
 
-fn one(flag: Option<YesNo>, file: Option<bool>, question: &str, flag_name: &str, origin: &str) -> Result<(bool, AnswerSource)> {
+fn one(
+    flag: Option<YesNo>,
+    file: Option<bool>,
+    question: &str,
+    flag_name: &str,
+    origin: &str,
+) -> Result<(bool, AnswerSource)> {
     if let Some(f) = flag {
         return Ok((f == YesNo::Yes, AnswerSource::Flag));
     }
@@ -64,8 +70,30 @@ fn one(flag: Option<YesNo>, file: Option<bool>, question: &str, flag_name: &str,
 
 /// Resolves both answers: flags first, then the states file, then the terminal
 /// (only when stdin is one); never more than the two questions.
-pub fn resolve(args: &AnswerArgs, flipped: Option<bool>, slipped: Option<bool>, origin: &str) -> Result<Answers> {
-    let (flipped, flipped_from) = one(args.flipped, flipped, "Did you flip the object?", "flipped", origin)?;
-    let (slipped, slipped_from) = one(args.slipped, slipped, "Did the object slip?", "slipped", origin)?;
-    Ok(Answers { flipped, flipped_from, slipped, slipped_from })
+pub fn resolve(
+    args: &AnswerArgs,
+    flipped: Option<bool>,
+    slipped: Option<bool>,
+    origin: &str,
+) -> Result<Answers> {
+    let (flipped, flipped_from) = one(
+        args.flipped,
+        flipped,
+        "Did you flip the object?",
+        "flipped",
+        origin,
+    )?;
+    let (slipped, slipped_from) = one(
+        args.slipped,
+        slipped,
+        "Did the object slip?",
+        "slipped",
+        origin,
+    )?;
+    Ok(Answers {
+        flipped,
+        flipped_from,
+        slipped,
+        slipped_from,
+    })
 }

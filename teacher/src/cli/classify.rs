@@ -27,7 +27,12 @@ pub struct Args {
 
 /// Classifies a taught demonstration (shared with `explain` and `compile`).
 pub fn classify_taught(t: &input::Taught, answers: &AnswerArgs) -> Result<Classification> {
-    let a = resolve(answers, t.states.flipped, t.states.slipped, &t.states_origin)?;
+    let a = resolve(
+        answers,
+        t.states.flipped,
+        t.states.slipped,
+        &t.states_origin,
+    )?;
     let signals = Signals::new(&t.demo.data);
     Ok(classify(&signals, &t.states, a))
 }
@@ -56,7 +61,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
         1 => format!("one hand ({})", c.hands_used[0]),
         n => format!("{n} hands"),
     };
-    println!("manipulation style: {hands}, {} ({}) — Table 1 column {}", c.style.paper_name(), c.style, c.table1_column);
+    println!(
+        "manipulation style: {hands}, {} ({}) — Table 1 column {}",
+        c.style.paper_name(),
+        c.style,
+        c.table1_column
+    );
     println!("bimanual class: {}", c.bimanual);
     for r in &c.reasons {
         println!("  - {r}");
@@ -65,8 +75,19 @@ pub fn run(a: Args) -> Result<ExitCode> {
     for f in &c.states {
         println!(
             "  {:<5} {:<22} {:>6}–{:<6} ms  peak {:5.1} N at {:>6.0} ms  mean {:5.1} N  grasp {:<10}  motion {:<6} ({:+.2}, {:+.2}, {:+.2}) m  turn {:3.0}°",
-            f.hand.as_str(), f.name, f.start_ms, f.end_ms, f.peak_force_n, f.peak_at_ms, f.mean_force_n,
-            f.grasp.as_str(), f.motion, f.displacement_m.x, f.displacement_m.y, f.displacement_m.z, f.rotation_deg
+            f.hand.as_str(),
+            f.name,
+            f.start_ms,
+            f.end_ms,
+            f.peak_force_n,
+            f.peak_at_ms,
+            f.mean_force_n,
+            f.grasp.as_str(),
+            f.motion,
+            f.displacement_m.x,
+            f.displacement_m.y,
+            f.displacement_m.z,
+            f.rotation_deg
         );
     }
     Ok(ExitCode::SUCCESS)

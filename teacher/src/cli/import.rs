@@ -39,16 +39,26 @@ pub fn run(a: Args) -> Result<ExitCode> {
         }
         None => demo.embedded_states.clone(),
     };
-    let bytes = write_teaching_mcap(&demo.data, states.as_ref()).context("cannot encode the teaching data")?;
-    manyhands_shared::fsutil::write_atomic(&a.out, &bytes).with_context(|| format!("cannot write {}", a.out.display()))?;
+    let bytes = write_teaching_mcap(&demo.data, states.as_ref())
+        .context("cannot encode the teaching data")?;
+    manyhands_shared::fsutil::write_atomic(&a.out, &bytes)
+        .with_context(|| format!("cannot write {}", a.out.display()))?;
     println!(
         "wrote {}: {} right + {} left samples, {} frames{}{}",
         a.out.display(),
         demo.data.right.len(),
         demo.data.left.len(),
         demo.data.frames.len(),
-        if demo.data.frames_assumed { " (assumed at 30 fps)" } else { "" },
-        if states.is_some() { ", with states" } else { "" }
+        if demo.data.frames_assumed {
+            " (assumed at 30 fps)"
+        } else {
+            ""
+        },
+        if states.is_some() {
+            ", with states"
+        } else {
+            ""
+        }
     );
     Ok(ExitCode::SUCCESS)
 }

@@ -31,7 +31,10 @@ pub fn taught(args: &DemoArgs, states: Option<&Path>) -> Result<Taught> {
     let (states, origin) = match states {
         Some(p) => (load_states(p)?, p.display().to_string()),
         None => match &demo.embedded_states {
-            Some(s) => (s.clone(), format!("{} (states attachment)", args.demo.display())),
+            Some(s) => (
+                s.clone(),
+                format!("{} (states attachment)", args.demo.display()),
+            ),
             None => bail!(
                 "{}: no states given: pass --states FILE (or import the demonstration with its states)",
                 args.demo.display()
@@ -39,5 +42,9 @@ pub fn taught(args: &DemoArgs, states: Option<&Path>) -> Result<Taught> {
         },
     };
     validate_states(&states, &demo.data, &origin).context("the states do not fit the recording")?;
-    Ok(Taught { demo, states, states_origin: origin })
+    Ok(Taught {
+        demo,
+        states,
+        states_origin: origin,
+    })
 }

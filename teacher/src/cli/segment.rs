@@ -53,9 +53,15 @@ pub fn run(a: Args) -> Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&c)?);
         return Ok(ExitCode::SUCCESS);
     }
-    println!("{:<6} {:<24} {:>16}  {:>5}  {:>9} {:>9}  proposed", "hand", "state", "interval ms", "IoU", "Δstart", "Δend");
+    println!(
+        "{:<6} {:<24} {:>16}  {:>5}  {:>9} {:>9}  proposed",
+        "hand", "state", "interval ms", "IoU", "Δstart", "Δend"
+    );
     for m in &c.matches {
-        let fmt_err = |e: Option<f64>| e.map(|v| format!("{v:+.0} ms")).unwrap_or_else(|| "—".into());
+        let fmt_err = |e: Option<f64>| {
+            e.map(|v| format!("{v:+.0} ms"))
+                .unwrap_or_else(|| "—".into())
+        };
         println!(
             "{:<6} {:<24} {:>7}–{:<8} {:>5.2}  {:>9} {:>9}  {}",
             m.truth.hand.as_str(),
@@ -65,7 +71,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
             m.iou,
             fmt_err(m.start_error_ms),
             fmt_err(m.end_error_ms),
-            m.proposed.as_ref().map(|p| format!("{} {}–{}", p.name, p.start_ms, p.end_ms)).unwrap_or_else(|| "none".into())
+            m.proposed
+                .as_ref()
+                .map(|p| format!("{} {}–{}", p.name, p.start_ms, p.end_ms))
+                .unwrap_or_else(|| "none".into())
         );
     }
     println!(
@@ -76,7 +85,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
         if c.missed_grasps.is_empty() {
             "none".to_string()
         } else {
-            c.missed_grasps.iter().map(|s| format!("{} {:?}", s.hand, s.name)).collect::<Vec<_>>().join(", ")
+            c.missed_grasps
+                .iter()
+                .map(|s| format!("{} {:?}", s.hand, s.name))
+                .collect::<Vec<_>>()
+                .join(", ")
         }
     );
     Ok(ExitCode::SUCCESS)

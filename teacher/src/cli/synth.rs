@@ -28,9 +28,14 @@ pub struct Args {
 
 /// Runs `teacher synth`.
 pub fn run(a: Args) -> Result<ExitCode> {
-    let opts = SynthOptions { task: a.task, seed: a.seed, noise: a.noise };
+    let opts = SynthOptions {
+        task: a.task,
+        seed: a.seed,
+        noise: a.noise,
+    };
     let s = synthesize(opts)?;
-    let files = write_to_dir(&s, &a.out, opts).with_context(|| format!("cannot write into {}", a.out.display()))?;
+    let files = write_to_dir(&s, &a.out, opts)
+        .with_context(|| format!("cannot write into {}", a.out.display()))?;
     println!(
         "{}: {} — {} right + {} left glove samples, {} frames, {} states",
         a.task,

@@ -17,8 +17,10 @@ pub fn read_frames_csv<R: Read>(reader: R, origin: &str) -> Result<Vec<VideoFram
     let headers = rdr.headers().map_err(|e| csv_error(origin, &e))?.clone();
     let col = |name: &str| headers.iter().position(|h| h == name);
     let (Some(i_frame), Some(i_t)) = (col("frame"), col("t_ms")) else {
-        let missing: Vec<&str> =
-            ["frame", "t_ms"].into_iter().filter(|n| col(n).is_none()).collect();
+        let missing: Vec<&str> = ["frame", "t_ms"]
+            .into_iter()
+            .filter(|n| col(n).is_none())
+            .collect();
         return Err(DemoError::MissingColumns {
             path: origin.into(),
             line: 1,
@@ -45,15 +47,17 @@ pub fn read_frames_csv<R: Read>(reader: R, origin: &str) -> Result<Vec<VideoFram
             value: text_frame.into(),
             reason: "not a non-negative integer".into(),
         })?;
-        let t_ms: f64 = text_t.parse().ok().filter(|v: &f64| v.is_finite() && *v >= 0.0).ok_or_else(|| {
-            DemoError::Field {
+        let t_ms: f64 = text_t
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite() && *v >= 0.0)
+            .ok_or_else(|| DemoError::Field {
                 path: origin.into(),
                 line,
                 column: "t_ms".into(),
                 value: text_t.into(),
                 reason: "not a finite, non-negative number".into(),
-            }
-        })?;
+            })?;
         if let Some(prev) = frames.last() {
             if t_ms <= prev.t_ms {
                 return Err(DemoError::NotIncreasing {
@@ -79,7 +83,10 @@ pub fn read_frames_csv<R: Read>(reader: R, origin: &str) -> Result<Vec<VideoFram
         frames.push(VideoFrame { frame, t_ms });
     }
     if frames.is_empty() {
-        return Err(DemoError::Empty { path: origin.into(), what: "no frames".into() });
+        return Err(DemoError::Empty {
+            path: origin.into(),
+            what: "no frames".into(),
+        });
     }
     Ok(frames)
 }
@@ -88,13 +95,22 @@ pub fn read_frames_csv<R: Read>(reader: R, origin: &str) -> Result<Vec<VideoFram
 pub fn assumed_frames(start_ms: f64, end_ms: f64) -> Vec<VideoFrame> {
     let period_ms = 1000.0 / DEFAULT_FPS;
     let n = ((end_ms - start_ms) / period_ms + 1e-9).floor().max(0.0) as u64 + 1;
-    (0..n).map(|k| VideoFrame { frame: k, t_ms: start_ms + k as f64 * period_ms }).collect()
+    (0..n)
+        .map(|k| VideoFrame {
+            frame: k,
+            t_ms: start_ms + k as f64 * period_ms,
+        })
+        .collect()
 }
 
 /// Pairs every frame with the latest sample of each hand at or before its time.
 ///
 /// Both inputs are in time order, so this is one merge pass: O(frames + samples).
-pub fn synchronise(frames: &[VideoFrame], left: &[GloveSample], right: &[GloveSample]) -> Vec<SyncedFrame> {
+pub fn synchronise(
+    frames: &[VideoFrame],
+    left: &[GloveSample],
+    right: &[GloveSample],
+) -> Vec<SyncedFrame> {
     let mut out = Vec::with_capacity(frames.len());
     let (mut il, mut ir) = (0usize, 0usize);
     for f in frames {
@@ -142,7 +158,11 @@ mod tests {
         assert_eq!(s[0].left, None);
         assert_eq!(s[1].right, Some(0));
         assert_eq!(s[1].left, Some(0));
-        assert_eq!(s[2].right, Some(1), "a sample exactly at the frame time counts");
+        assert_eq!(
+            s[2].right,
+            Some(1),
+            "a sample exactly at the frame time counts"
+        );
         assert_eq!(s[3].right, Some(1));
         assert_eq!(s[3].left, Some(1));
     }

@@ -40,9 +40,13 @@ pub fn read_glove_csv<R: Read>(reader: R, origin: &str) -> Result<GloveLog, Demo
         .from_reader(reader);
     let headers = rdr.headers().map_err(|e| csv_error(origin, &e))?.clone();
     if headers.is_empty() || (headers.len() == 1 && headers[0].is_empty()) {
-        return Err(DemoError::Empty { path: origin.into(), what: "no header row".into() });
+        return Err(DemoError::Empty {
+            path: origin.into(),
+            what: "no header row".into(),
+        });
     }
-    let header_line = rdr.position().line().max(1);
+    // After the header the reader stands at the start of the next line.
+    let header_line = rdr.position().line().saturating_sub(1).max(1);
     let mut idx = [0usize; 19];
     let mut missing = Vec::new();
     for (k, name) in REQUIRED_COLUMNS.iter().enumerate() {
@@ -81,21 +85,43 @@ pub fn read_glove_csv<R: Read>(reader: R, origin: &str) -> Result<GloveLog, Demo
                 reason: reason.into(),
             };
             let v: f64 = text.parse().map_err(|_| bad("not a number"))?;
-            if v.is_finite() { Ok(v) } else { Err(bad("not a finite number")) }
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(bad("not a finite number"))
+            }
         };
 
         let t_ms = number(0)?;
         if t_ms < 0.0 {
-            return Err(field_error(origin, line, "t_ms", field(0), "time before the start of the demonstration"));
+            return Err(field_error(
+                origin,
+                line,
+                "t_ms",
+                field(0),
+                "time before the start of the demonstration",
+            ));
         }
         let hand: Hand = field(1).parse().map_err(|_| {
-            field_error(origin, line, "hand", field(1), "unknown hand (expected \"left\" or \"right\")")
+            field_error(
+                origin,
+                line,
+                "hand",
+                field(1),
+                "unknown hand (expected \"left\" or \"right\")",
+            )
         })?;
         let mut forces_n = [0.0; FORCE_SENSORS];
         for (s, f) in forces_n.iter_mut().enumerate() {
             let v = number(2 + s)?;
             if v < 0.0 {
-                return Err(field_error(origin, line, REQUIRED_COLUMNS[2 + s], field(2 + s), "negative force"));
+                return Err(field_error(
+                    origin,
+                    line,
+                    REQUIRED_COLUMNS[2 + s],
+                    field(2 + s),
+                    "negative force",
+                ));
             }
             *f = v;
         }
@@ -107,7 +133,9 @@ pub fn read_glove_csv<R: Read>(reader: R, origin: &str) -> Result<GloveLog, Demo
                 line,
                 column: "qw,qx,qy,qz".into(),
                 value: format!("{},{},{},{}", field(9), field(10), field(11), field(12)),
-                reason: format!("quaternion norm {norm:.6} is further than {QUAT_NORM_TOLERANCE} from 1"),
+                reason: format!(
+                    "quaternion norm {norm:.6} is further than {QUAT_NORM_TOLERANCE} from 1"
+                ),
             });
         }
         let accel_glove_mps2 = Vec3::new(number(13)?, number(14)?, number(15)?);
@@ -141,7 +169,10 @@ pub fn read_glove_csv<R: Read>(reader: R, origin: &str) -> Result<GloveLog, Demo
         }
     }
     if log.left.is_empty() && log.right.is_empty() {
-        return Err(DemoError::Empty { path: origin.into(), what: "no samples (only a header)".into() });
+        return Err(DemoError::Empty {
+            path: origin.into(),
+            what: "no samples (only a header)".into(),
+        });
     }
     Ok(log)
 }
@@ -159,16 +190,27 @@ fn field_error(path: &str, line: u64, column: &str, value: &str, reason: &str) -
 pub(super) fn csv_error(path: &str, e: &csv::Error) -> DemoError {
     let line = e.position().map(|p| p.line()).unwrap_or(0);
     match e.kind() {
-        csv::ErrorKind::Io(io) => DemoError::Io { path: path.into(), reason: io.to_string() },
-        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => DemoError::Row {
+        csv::ErrorKind::Io(io) => DemoError::Io {
+            path: path.into(),
+            reason: io.to_string(),
+        },
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => DemoError::Row {
             path: path.into(),
             line,
             reason: format!("has {len} fields, the header has {expected_len}"),
         },
-        csv::ErrorKind::Utf8 { .. } => {
-            DemoError::Row { path: path.into(), line, reason: "is not valid UTF-8".into() }
-        }
-        _ => DemoError::Row { path: path.into(), line, reason: e.to_string() },
+        csv::ErrorKind::Utf8 { .. } => DemoError::Row {
+            path: path.into(),
+            line,
+            reason: "is not valid UTF-8".into(),
+        },
+        _ => DemoError::Row {
+            path: path.into(),
+            line,
+            reason: e.to_string(),
+        },
     }
 }
 
@@ -188,8 +230,25 @@ pub fn write_glove_csv(log: &GloveLog) -> String {
         let _ = writeln!(
             out,
             "{:.1},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
-            s.t_ms, s.hand, f[0], f[1], f[2], f[3], f[4], f[5], f[6], q.w, q.x, q.y, q.z, a.x, a.y,
-            a.z, g.x, g.y, g.z
+            s.t_ms,
+            s.hand,
+            f[0],
+            f[1],
+            f[2],
+            f[3],
+            f[4],
+            f[5],
+            f[6],
+            q.w,
+            q.x,
+            q.y,
+            q.z,
+            a.x,
+            a.y,
+            a.z,
+            g.x,
+            g.y,
+            g.z
         );
     }
     out
@@ -227,28 +286,55 @@ mod tests {
     fn missing_column_is_named() {
         let text = "t_ms,hand,f1\n0,right,1\n";
         let e = read(text).unwrap_err().to_string();
-        assert!(e.contains("demo.csv") && e.contains("f2") && e.contains("qw"), "{e}");
+        assert!(
+            e.contains("demo.csv") && e.contains("f2") && e.contains("qw"),
+            "{e}"
+        );
     }
 
     #[test]
     fn renamed_column_is_named() {
-        let text = format!("{}\n{}\n", HEADER.replace("f4", "force4"), row("0", "right", "1", "1"));
+        let text = format!(
+            "{}\n{}\n",
+            HEADER.replace("f4", "force4"),
+            row("0", "right", "1", "1")
+        );
         let e = read(&text).unwrap_err().to_string();
-        assert!(e.contains("missing column(s) f4") && e.contains("force4"), "{e}");
+        assert!(
+            e.contains("missing column(s) f4") && e.contains("force4"),
+            "{e}"
+        );
     }
 
     #[test]
     fn non_monotonic_time_is_refused_with_both_lines() {
-        let text = format!("{HEADER}\n{}\n{}\n", row("35", "right", "1", "1"), row("35", "right", "1", "1"));
+        let text = format!(
+            "{HEADER}\n{}\n{}\n",
+            row("35", "right", "1", "1"),
+            row("35", "right", "1", "1")
+        );
         let e = read(&text).unwrap_err();
-        assert!(matches!(e, DemoError::NotIncreasing { line: 3, prev_line: 2, .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                DemoError::NotIncreasing {
+                    line: 3,
+                    prev_line: 2,
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
 
     #[test]
     fn nan_force_is_refused() {
         let text = format!("{HEADER}\n{}\n", row("0", "left", "NaN", "1"));
         let e = read(&text).unwrap_err().to_string();
-        assert!(e.contains("line 2") && e.contains("f1") && e.contains("finite"), "{e}");
+        assert!(
+            e.contains("line 2") && e.contains("f1") && e.contains("finite"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -278,7 +364,10 @@ mod tests {
     #[test]
     fn empty_file_and_header_only_are_refused() {
         assert!(matches!(read(""), Err(DemoError::Empty { .. })));
-        assert!(matches!(read(&format!("{HEADER}\n")), Err(DemoError::Empty { .. })));
+        assert!(matches!(
+            read(&format!("{HEADER}\n")),
+            Err(DemoError::Empty { .. })
+        ));
     }
 
     #[test]
@@ -290,7 +379,11 @@ mod tests {
 
     #[test]
     fn written_log_reads_back() {
-        let text = format!("{HEADER}\n{}\n{}\n", row("0", "right", "1.5", "1"), row("17.5", "left", "3", "1"));
+        let text = format!(
+            "{HEADER}\n{}\n{}\n",
+            row("0", "right", "1.5", "1"),
+            row("17.5", "left", "3", "1")
+        );
         let log = read(&text).expect("valid");
         let again = read(&write_glove_csv(&log)).expect("round trip");
         assert_eq!(again, log);

@@ -66,14 +66,25 @@ fn ns(t_ms: f64) -> u64 {
 }
 
 /// Encodes teaching data (and, when known, its states and answers) as MCAP bytes.
-pub fn write_teaching_mcap(data: &TeachingData, states: Option<&StatesFile>) -> Result<Vec<u8>, mcap::McapError> {
+pub fn write_teaching_mcap(
+    data: &TeachingData,
+    states: Option<&StatesFile>,
+) -> Result<Vec<u8>, mcap::McapError> {
     let mut w = mcap::WriteOptions::new()
         .profile("manyhands-teaching")
         .library(concat!("manyhands-teacher ", env!("CARGO_PKG_VERSION")))
         .compression(None)
         .create(Cursor::new(Vec::new()))?;
-    let glove_schema = w.add_schema("manyhands.GloveSample", "jsonschema", GLOVE_SCHEMA.as_bytes())?;
-    let frame_schema = w.add_schema("manyhands.SyncedFrame", "jsonschema", FRAME_SCHEMA.as_bytes())?;
+    let glove_schema = w.add_schema(
+        "manyhands.GloveSample",
+        "jsonschema",
+        GLOVE_SCHEMA.as_bytes(),
+    )?;
+    let frame_schema = w.add_schema(
+        "manyhands.SyncedFrame",
+        "jsonschema",
+        FRAME_SCHEMA.as_bytes(),
+    )?;
     let no_meta = BTreeMap::new();
     let ch_left = w.add_channel(glove_schema, TOPIC_LEFT, "json", &no_meta)?;
     let ch_right = w.add_channel(glove_schema, TOPIC_RIGHT, "json", &no_meta)?;
@@ -103,12 +114,18 @@ pub fn write_teaching_mcap(data: &TeachingData, states: Option<&StatesFile>) -> 
     }
     let mut meta = BTreeMap::new();
     meta.insert("layout_version".to_string(), LAYOUT_VERSION.to_string());
-    meta.insert("frames_assumed".to_string(), data.frames_assumed.to_string());
+    meta.insert(
+        "frames_assumed".to_string(),
+        data.frames_assumed.to_string(),
+    );
     meta.insert("video".to_string(), data.video.clone().unwrap_or_default());
     meta.insert("left_samples".to_string(), data.left.len().to_string());
     meta.insert("right_samples".to_string(), data.right.len().to_string());
     meta.insert("frames".to_string(), data.frames.len().to_string());
-    w.write_metadata(&mcap::records::Metadata { name: METADATA_NAME.into(), metadata: meta })?;
+    w.write_metadata(&mcap::records::Metadata {
+        name: METADATA_NAME.into(),
+        metadata: meta,
+    })?;
     if let Some(states) = states {
         w.attach(&mcap::Attachment {
             log_time: 0,
@@ -135,22 +152,38 @@ pub struct TeachingMcap {
 /// sample as the CSV reader does. A truncated or corrupt file is an error, never a
 /// silently shortened recording.
 pub fn read_teaching_mcap(bytes: &[u8], origin: &str) -> Result<TeachingMcap, DemoError> {
-    let err = |reason: String| DemoError::Mcap { path: origin.into(), reason };
+    let err = |reason: String| DemoError::Mcap {
+        path: origin.into(),
+        reason,
+    };
     let summary = mcap::Summary::read(bytes)
-        .map_err(|e| err(format!("not a complete MCAP file (truncated or corrupt): {e}")))?
-        .ok_or_else(|| err("MCAP file has no summary section; it was not written by the teacher".into()))?;
+        .map_err(|e| {
+            err(format!(
+                "not a complete MCAP file (truncated or corrupt): {e}"
+            ))
+        })?
+        .ok_or_else(|| {
+            err("MCAP file has no summary section; it was not written by the teacher".into())
+        })?;
 
     let mut meta: Option<BTreeMap<String, String>> = None;
     for index in &summary.metadata_indexes {
-        let m = mcap::read::metadata(bytes, index).map_err(|e| err(format!("bad metadata record: {e}")))?;
+        let m = mcap::read::metadata(bytes, index)
+            .map_err(|e| err(format!("bad metadata record: {e}")))?;
         if m.name == METADATA_NAME {
             meta = Some(m.metadata);
         }
     }
-    let meta = meta.ok_or_else(|| err(format!("no '{METADATA_NAME}' metadata record: not a teaching-data file")))?;
+    let meta = meta.ok_or_else(|| {
+        err(format!(
+            "no '{METADATA_NAME}' metadata record: not a teaching-data file"
+        ))
+    })?;
     let version = meta.get("layout_version").map(String::as_str).unwrap_or("");
     if version != LAYOUT_VERSION {
-        return Err(err(format!("teaching-data layout version {version:?}, this teacher reads {LAYOUT_VERSION:?}")));
+        return Err(err(format!(
+            "teaching-data layout version {version:?}, this teacher reads {LAYOUT_VERSION:?}"
+        )));
     }
 
     let mut states = None;
@@ -158,58 +191,97 @@ pub fn read_teaching_mcap(bytes: &[u8], origin: &str) -> Result<TeachingMcap, De
         if index.name != STATES_ATTACHMENT {
             continue;
         }
-        let a = mcap::read::attachment(bytes, index).map_err(|e| err(format!("bad attachment: {e}")))?;
-        let text = std::str::from_utf8(&a.data).map_err(|_| err("states attachment is not UTF-8".into()))?;
+        let a = mcap::read::attachment(bytes, index)
+            .map_err(|e| err(format!("bad attachment: {e}")))?;
+        let text = std::str::from_utf8(&a.data)
+            .map_err(|_| err("states attachment is not UTF-8".into()))?;
         let parsed: StatesFile = toml::from_str(text)
             .map_err(|e| err(format!("states attachment: {}", e.to_string().trim_end())))?;
         states = Some(parsed);
     }
 
     let mut data = TeachingData {
-        frames_assumed: meta.get("frames_assumed").map(|v| v == "true").unwrap_or(false),
+        frames_assumed: meta
+            .get("frames_assumed")
+            .map(|v| v == "true")
+            .unwrap_or(false),
         video: meta.get("video").filter(|v| !v.is_empty()).cloned(),
         ..TeachingData::default()
     };
-    let stream = mcap::MessageStream::new(bytes).map_err(|e| err(format!("cannot read messages: {e}")))?;
+    let stream =
+        mcap::MessageStream::new(bytes).map_err(|e| err(format!("cannot read messages: {e}")))?;
     for (n, message) in stream.enumerate() {
         let m = message.map_err(|e| err(format!("message {n}: {e}")))?;
-        let at = |reason: String| err(format!("{} message {}: {reason}", m.channel.topic, m.sequence));
+        let at = |reason: String| {
+            err(format!(
+                "{} message {}: {reason}",
+                m.channel.topic, m.sequence
+            ))
+        };
         match m.channel.topic.as_str() {
             TOPIC_LEFT | TOPIC_RIGHT => {
-                let hand = if m.channel.topic == TOPIC_LEFT { Hand::Left } else { Hand::Right };
-                let s: GloveSample =
-                    serde_json::from_slice(&m.data).map_err(|e| at(format!("not a glove sample: {e}")))?;
+                let hand = if m.channel.topic == TOPIC_LEFT {
+                    Hand::Left
+                } else {
+                    Hand::Right
+                };
+                let s: GloveSample = serde_json::from_slice(&m.data)
+                    .map_err(|e| at(format!("not a glove sample: {e}")))?;
                 check_sample(&s, hand).map_err(at)?;
-                let stream = if hand == Hand::Left { &mut data.left } else { &mut data.right };
+                let stream = if hand == Hand::Left {
+                    &mut data.left
+                } else {
+                    &mut data.right
+                };
                 if let Some(prev) = stream.last()
                     && s.t_ms <= prev.t_ms
                 {
-                    return Err(at(format!("t_ms {} is not after the previous {}", s.t_ms, prev.t_ms)));
+                    return Err(at(format!(
+                        "t_ms {} is not after the previous {}",
+                        s.t_ms, prev.t_ms
+                    )));
                 }
                 stream.push(s);
             }
             TOPIC_FRAMES => {
-                let f: SyncedFrame =
-                    serde_json::from_slice(&m.data).map_err(|e| at(format!("not a synced frame: {e}")))?;
+                let f: SyncedFrame = serde_json::from_slice(&m.data)
+                    .map_err(|e| at(format!("not a synced frame: {e}")))?;
                 if let Some(prev) = data.sync.last()
                     && f.t_ms <= prev.t_ms
                 {
-                    return Err(at(format!("frame t_ms {} is not after the previous {}", f.t_ms, prev.t_ms)));
+                    return Err(at(format!(
+                        "frame t_ms {} is not after the previous {}",
+                        f.t_ms, prev.t_ms
+                    )));
                 }
-                data.frames.push(VideoFrame { frame: f.frame, t_ms: f.t_ms });
+                data.frames.push(VideoFrame {
+                    frame: f.frame,
+                    t_ms: f.t_ms,
+                });
                 data.sync.push(f);
             }
             _ => {}
         }
     }
     for f in &data.sync {
-        let bad = |hand: &str, i: Option<u32>, len: usize| i.is_some_and(|i| i as usize >= len).then(|| hand.to_string());
-        if let Some(hand) = bad("left", f.left, data.left.len()).or(bad("right", f.right, data.right.len())) {
-            return Err(err(format!("frame {} refers to a {hand} sample that is not in the file", f.frame)));
+        let bad = |hand: &str, i: Option<u32>, len: usize| {
+            i.is_some_and(|i| i as usize >= len)
+                .then(|| hand.to_string())
+        };
+        if let Some(hand) =
+            bad("left", f.left, data.left.len()).or(bad("right", f.right, data.right.len()))
+        {
+            return Err(err(format!(
+                "frame {} refers to a {hand} sample that is not in the file",
+                f.frame
+            )));
         }
     }
     if data.left.is_empty() && data.right.is_empty() {
-        return Err(DemoError::Empty { path: origin.into(), what: "no glove samples".into() });
+        return Err(DemoError::Empty {
+            path: origin.into(),
+            what: "no glove samples".into(),
+        });
     }
     Ok(TeachingMcap { data, states })
 }
@@ -219,14 +291,27 @@ fn check_sample(s: &GloveSample, hand: Hand) -> Result<(), String> {
         return Err(format!("a {} sample on the {hand} channel", s.hand));
     }
     if !(s.t_ms.is_finite() && s.t_ms >= 0.0) {
-        return Err(format!("t_ms {} is not a finite, non-negative time", s.t_ms));
+        return Err(format!(
+            "t_ms {} is not a finite, non-negative time",
+            s.t_ms
+        ));
     }
-    if let Some((k, f)) = s.forces_n.iter().enumerate().find(|(_, f)| !(f.is_finite() && **f >= 0.0)) {
-        return Err(format!("force f{} = {f} is not a finite, non-negative force", k + 1));
+    if let Some((k, f)) = s
+        .forces_n
+        .iter()
+        .enumerate()
+        .find(|(_, f)| !(f.is_finite() && **f >= 0.0))
+    {
+        return Err(format!(
+            "force f{} = {f} is not a finite, non-negative force",
+            k + 1
+        ));
     }
     let norm = s.orientation.norm();
     if !s.orientation.is_finite() || (norm - 1.0).abs() > QUAT_NORM_TOLERANCE {
-        return Err(format!("quaternion norm {norm} is further than {QUAT_NORM_TOLERANCE} from 1"));
+        return Err(format!(
+            "quaternion norm {norm} is further than {QUAT_NORM_TOLERANCE} from 1"
+        ));
     }
     if !s.accel_glove_mps2.is_finite() || !s.accel_world_mps2.is_finite() {
         return Err("acceleration is not finite".into());

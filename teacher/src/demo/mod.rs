@@ -29,9 +29,16 @@ pub struct Demo {
 }
 
 /// Builds teaching data from a glove log and optional frame times.
-pub fn assemble(log: GloveLog, frames: Option<Vec<manyhands_shared::teaching::VideoFrame>>) -> TeachingData {
+pub fn assemble(
+    log: GloveLog,
+    frames: Option<Vec<manyhands_shared::teaching::VideoFrame>>,
+) -> TeachingData {
     let frames_assumed = frames.is_none();
-    let mut data = TeachingData { left: log.left, right: log.right, ..TeachingData::default() };
+    let mut data = TeachingData {
+        left: log.left,
+        right: log.right,
+        ..TeachingData::default()
+    };
     let frames = frames.unwrap_or_else(|| {
         let (start, end) = data.span_ms().unwrap_or((0.0, 0.0));
         assumed_frames(start, end)
@@ -43,7 +50,10 @@ pub fn assemble(log: GloveLog, frames: Option<Vec<manyhands_shared::teaching::Vi
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>, DemoError> {
-    std::fs::read(path).map_err(|e| DemoError::Io { path: path.display().to_string(), reason: e.to_string() })
+    std::fs::read(path).map_err(|e| DemoError::Io {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })
 }
 
 /// Loads a DEMO: a teaching-data MCAP (recognised by its magic bytes) or a glove log
@@ -55,16 +65,27 @@ pub fn load_demo(path: &Path, frames: Option<&Path>) -> Result<Demo, DemoError> 
         if let Some(f) = frames {
             return Err(DemoError::Io {
                 path: f.display().to_string(),
-                reason: format!("--frames applies to a glove CSV, but {origin} is a teaching-data MCAP that carries its frames"),
+                reason: format!(
+                    "--frames applies to a glove CSV, but {origin} is a teaching-data MCAP that carries its frames"
+                ),
             });
         }
         let m = read_teaching_mcap(&bytes, &origin)?;
-        return Ok(Demo { data: m.data, embedded_states: m.states });
+        return Ok(Demo {
+            data: m.data,
+            embedded_states: m.states,
+        });
     }
     let log = read_glove_csv(bytes.as_slice(), &origin)?;
     let frames = match frames {
-        Some(f) => Some(read_frames_csv(read_file(f)?.as_slice(), &f.display().to_string())?),
+        Some(f) => Some(read_frames_csv(
+            read_file(f)?.as_slice(),
+            &f.display().to_string(),
+        )?),
         None => None,
     };
-    Ok(Demo { data: assemble(log, frames), embedded_states: None })
+    Ok(Demo {
+        data: assemble(log, frames),
+        embedded_states: None,
+    })
 }

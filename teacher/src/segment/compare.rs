@@ -80,21 +80,40 @@ pub fn compare(truth: &StatesFile, proposal: &StatesFile, data: &TeachingData) -
                 start_error_ms: Some(p.start_ms - t.start_ms),
                 end_error_ms: Some(p.end_ms - t.end_ms),
             },
-            None => StateMatch { truth: t.clone(), proposed: None, iou: 0.0, start_error_ms: None, end_error_ms: None },
+            None => StateMatch {
+                truth: t.clone(),
+                proposed: None,
+                iou: 0.0,
+                start_error_ms: None,
+                end_error_ms: None,
+            },
         });
     }
-    let mean_iou = if matches.is_empty() { 0.0 } else { matches.iter().map(|m| m.iou).sum::<f64>() / matches.len() as f64 };
+    let mean_iou = if matches.is_empty() {
+        0.0
+    } else {
+        matches.iter().map(|m| m.iou).sum::<f64>() / matches.len() as f64
+    };
     let errors: Vec<f64> = matches
         .iter()
         .flat_map(|m| [m.start_error_ms, m.end_error_ms])
         .flatten()
         .map(f64::abs)
         .collect();
-    let mean_boundary_error_ms = if errors.is_empty() { 0.0 } else { errors.iter().sum::<f64>() / errors.len() as f64 };
+    let mean_boundary_error_ms = if errors.is_empty() {
+        0.0
+    } else {
+        errors.iter().sum::<f64>() / errors.len() as f64
+    };
     let missed_grasps = matches
         .iter()
         .filter(|m| m.truth.name.to_lowercase().contains("grasp") && m.iou < MISSED_IOU)
         .map(|m| m.truth.clone())
         .collect();
-    Comparison { matches, mean_iou, mean_boundary_error_ms, missed_grasps }
+    Comparison {
+        matches,
+        mean_iou,
+        mean_boundary_error_ms,
+        missed_grasps,
+    }
 }

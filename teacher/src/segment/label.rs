@@ -73,7 +73,11 @@ fn contact(force: &[f64]) -> Vec<bool> {
     force
         .iter()
         .map(|&f| {
-            on = if on { f >= CONTACT_OFF_N } else { f > CONTACT_ON_N };
+            on = if on {
+                f >= CONTACT_OFF_N
+            } else {
+                f > CONTACT_ON_N
+            };
             on
         })
         .collect()
@@ -134,7 +138,10 @@ pub fn label_samples(samples: &[GloveSample]) -> Vec<Label> {
     let force = signal::smoothed_force(samples);
     let rate = signal::rate(samples, &force, 3);
     let speed: Vec<f64> = signal::moving_average(
-        &signal::velocity(samples).iter().map(|v| v.norm()).collect::<Vec<_>>(),
+        &signal::velocity(samples)
+            .iter()
+            .map(|v| v.norm())
+            .collect::<Vec<_>>(),
         2,
     );
     let contact = contact(&force);
@@ -150,7 +157,11 @@ pub fn label_samples(samples: &[GloveSample]) -> Vec<Label> {
             if !contact[i] {
                 Label::Off
             } else if moving[i] {
-                if force[i] >= GRIP_N { Label::MoveHeavy } else { Label::MoveLight }
+                if force[i] >= GRIP_N {
+                    Label::MoveHeavy
+                } else {
+                    Label::MoveLight
+                }
             } else if rising[i] {
                 Label::Rising
             } else if falling[i] {
@@ -170,14 +181,22 @@ pub fn runs(labels: &[Label]) -> Vec<Run> {
     for (i, &label) in labels.iter().enumerate() {
         match out.last_mut() {
             Some(r) if r.label == label => r.hi = i + 1,
-            _ => out.push(Run { label, lo: i, hi: i + 1 }),
+            _ => out.push(Run {
+                label,
+                lo: i,
+                hi: i + 1,
+            }),
         }
     }
     out
 }
 
 fn duration_ms(samples: &[GloveSample], r: &Run) -> f64 {
-    let end = samples.get(r.hi).or(samples.last()).map(|s| s.t_ms).unwrap_or(0.0);
+    let end = samples
+        .get(r.hi)
+        .or(samples.last())
+        .map(|s| s.t_ms)
+        .unwrap_or(0.0);
     end - samples[r.lo].t_ms
 }
 
@@ -212,10 +231,19 @@ pub fn merge_short(samples: &[GloveSample], mut rs: Vec<Run>) -> Vec<Run> {
         }
         let left = i.checked_sub(1);
         let right = (i + 1 < rs.len()).then_some(i + 1);
-        let cost = |j: usize| (distance(rs[i].label, rs[j].label), std::cmp::Reverse(rs[j].hi - rs[j].lo));
+        let cost = |j: usize| {
+            (
+                distance(rs[i].label, rs[j].label),
+                std::cmp::Reverse(rs[j].hi - rs[j].lo),
+            )
+        };
         let target = match (left, right) {
             (Some(l), Some(r)) => {
-                if cost(r) < cost(l) { r } else { l }
+                if cost(r) < cost(l) {
+                    r
+                } else {
+                    l
+                }
             }
             (Some(l), None) => l,
             (None, Some(r)) => r,

@@ -23,13 +23,20 @@ const FLIP_TURN_DEG: f64 = 20.0;
 
 fn name_for(label: Label, samples: &[GloveSample]) -> String {
     let vertical = |s: &[GloveSample]| {
-        let n = s.iter().filter(|x| x.closing_axis_world().z.abs() >= std::f64::consts::FRAC_1_SQRT_2).count();
+        let n = s
+            .iter()
+            .filter(|x| x.closing_axis_world().z.abs() >= std::f64::consts::FRAC_1_SQRT_2)
+            .count();
         n * 2 >= s.len()
     };
     match label {
         Label::Off => "Idle".into(),
         Label::MoveLight => {
-            if vertical(samples) { "searching vertical".into() } else { "searching horizontal".into() }
+            if vertical(samples) {
+                "searching vertical".into()
+            } else {
+                "searching horizontal".into()
+            }
         }
         Label::HoldLight => "found".into(),
         Label::Rising => "grasp".into(),
@@ -92,5 +99,9 @@ pub fn propose_hand(hand: Hand, samples: &[GloveSample]) -> Vec<StateSpan> {
 pub fn propose(data: &TeachingData) -> StatesFile {
     let mut states = propose_hand(Hand::Right, &data.right);
     states.extend(propose_hand(Hand::Left, &data.left));
-    StatesFile { flipped: None, slipped: None, states }
+    StatesFile {
+        flipped: None,
+        slipped: None,
+        states,
+    }
 }

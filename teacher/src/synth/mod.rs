@@ -15,8 +15,8 @@ use std::path::{Path, PathBuf};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use manyhands_shared::teaching::{StateSpan, StatesFile, VideoFrame};
 use manyhands_shared::teaching::frames::DEFAULT_FPS;
+use manyhands_shared::teaching::{StateSpan, StatesFile, VideoFrame};
 use manyhands_shared::{Hand, PaperTask};
 
 use crate::demo::{GloveLog, write_glove_csv};
@@ -62,32 +62,74 @@ pub fn synthesize(opts: SynthOptions) -> Result<Synthesized, BadNoise> {
         return Err(BadNoise(opts.noise));
     }
     let ts = tasks::script(opts.task);
-    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ (opts.task as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let noise = Noise { force_rel: opts.noise };
-    let right = render(&ts.right, Hand::Right, GLOVE_PERIOD_MS, 0.0, 3.0, noise, &mut rng);
-    let left = render(&ts.left, Hand::Left, GLOVE_PERIOD_MS, 17.0, 3.0, noise, &mut rng);
+    let mut rng = ChaCha8Rng::seed_from_u64(
+        opts.seed ^ (opts.task as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+    );
+    let noise = Noise {
+        force_rel: opts.noise,
+    };
+    let right = render(
+        &ts.right,
+        Hand::Right,
+        GLOVE_PERIOD_MS,
+        0.0,
+        3.0,
+        noise,
+        &mut rng,
+    );
+    let left = render(
+        &ts.left,
+        Hand::Left,
+        GLOVE_PERIOD_MS,
+        17.0,
+        3.0,
+        noise,
+        &mut rng,
+    );
     let duration_ms = ts.right.duration_s().max(ts.left.duration_s()) * 1000.0;
     let period = 1000.0 / DEFAULT_FPS;
     let frames = (0..)
-        .map(|k: u64| VideoFrame { frame: k, t_ms: ((k as f64 * period) * 1000.0).round() / 1000.0 })
+        .map(|k: u64| VideoFrame {
+            frame: k,
+            t_ms: ((k as f64 * period) * 1000.0).round() / 1000.0,
+        })
         .take_while(|f| f.t_ms <= duration_ms)
         .collect();
 
     let mut states = Vec::new();
     for (hand, script) in [(Hand::Right, &ts.right), (Hand::Left, &ts.left)] {
         for (name, start_s, end_s) in script.states() {
-            states.push(StateSpan { hand, name: name.into(), start_ms: start_s * 1000.0, end_ms: end_s * 1000.0 });
+            states.push(StateSpan {
+                hand,
+                name: name.into(),
+                start_ms: start_s * 1000.0,
+                end_ms: end_s * 1000.0,
+            });
         }
     }
     for &(is_left, name, start_s, end_s) in &ts.idle_marks {
         let hand = if is_left { Hand::Left } else { Hand::Right };
-        states.push(StateSpan { hand, name: name.into(), start_ms: start_s * 1000.0, end_ms: end_s * 1000.0 });
+        states.push(StateSpan {
+            hand,
+            name: name.into(),
+            start_ms: start_s * 1000.0,
+            end_ms: end_s * 1000.0,
+        });
     }
-    states.sort_by(|a, b| a.hand.cmp(&b.hand).reverse().then(a.start_ms.total_cmp(&b.start_ms)));
+    states.sort_by(|a, b| {
+        a.hand
+            .cmp(&b.hand)
+            .reverse()
+            .then(a.start_ms.total_cmp(&b.start_ms))
+    });
     Ok(Synthesized {
         log: GloveLog { left, right },
         frames,
-        states: StatesFile { flipped: Some(ts.flipped), slipped: Some(ts.slipped), states },
+        states: StatesFile {
+            flipped: Some(ts.flipped),
+            slipped: Some(ts.slipped),
+            states,
+        },
     })
 }
 
@@ -104,12 +146,20 @@ pub struct SynthFiles {
 
 /// Names of the files in a demonstration directory.
 pub fn files_in(dir: &Path) -> SynthFiles {
-    SynthFiles { glove: dir.join("glove.csv"), frames: dir.join("frames.csv"), states: dir.join("states.toml") }
+    SynthFiles {
+        glove: dir.join("glove.csv"),
+        frames: dir.join("frames.csv"),
+        states: dir.join("states.toml"),
+    }
 }
 
 /// Writes a synthesised demonstration into `dir` (created if needed), each file
 /// atomically.
-pub fn write_to_dir(s: &Synthesized, dir: &Path, opts: SynthOptions) -> std::io::Result<SynthFiles> {
+pub fn write_to_dir(
+    s: &Synthesized,
+    dir: &Path,
+    opts: SynthOptions,
+) -> std::io::Result<SynthFiles> {
     std::fs::create_dir_all(dir)?;
     let files = files_in(dir);
     manyhands_shared::fsutil::write_atomic(&files.glove, write_glove_csv(&s.log).as_bytes())?;
@@ -125,6 +175,9 @@ pub fn write_to_dir(s: &Synthesized, dir: &Path, opts: SynthOptions) -> std::io:
         opts.seed,
         opts.noise
     );
-    manyhands_shared::fsutil::write_atomic(&files.states, format!("{header}{}", s.states.to_toml()).as_bytes())?;
+    manyhands_shared::fsutil::write_atomic(
+        &files.states,
+        format!("{header}{}", s.states.to_toml()).as_bytes(),
+    )?;
     Ok(files)
 }

@@ -52,7 +52,10 @@ pub struct HandScript {
 impl HandScript {
     /// A script that starts at rest with the glove at `orientation`.
     pub fn new(orientation: Quat) -> HandScript {
-        HandScript { initial_orientation: orientation, phases: Vec::new() }
+        HandScript {
+            initial_orientation: orientation,
+            phases: Vec::new(),
+        }
     }
 
     fn end_s(&self) -> f64 {
@@ -60,7 +63,10 @@ impl HandScript {
     }
 
     fn last_orientation(&self) -> Quat {
-        self.phases.last().map(|p| p.orientation).unwrap_or(self.initial_orientation)
+        self.phases
+            .last()
+            .map(|p| p.orientation)
+            .unwrap_or(self.initial_orientation)
     }
 
     fn last_force(&self) -> f64 {
@@ -81,7 +87,10 @@ impl HandScript {
             orientation: self.last_orientation(),
             turn_s: None,
         };
-        PhaseBuilder { script: self, phase: Some(phase) }
+        PhaseBuilder {
+            script: self,
+            phase: Some(phase),
+        }
     }
 
     /// Rest without force until `end_s`, not part of any state.
@@ -96,7 +105,9 @@ impl HandScript {
         for p in &self.phases {
             let Some(name) = p.state else { continue };
             match out.last_mut() {
-                Some(last) if last.0 == name && (last.2 - p.start_s).abs() < 1e-9 => last.2 = p.end_s,
+                Some(last) if last.0 == name && (last.2 - p.start_s).abs() < 1e-9 => {
+                    last.2 = p.end_s
+                }
                 _ => out.push((name, p.start_s, p.end_s)),
             }
         }
@@ -178,8 +189,16 @@ fn slerp(a: Quat, b: Quat, s: f64) -> Quat {
         .normalized();
     }
     let theta = d.acos();
-    let (wa, wb) = (((1.0 - s) * theta).sin() / theta.sin(), (s * theta).sin() / theta.sin());
-    Quat::new(wa * a.w + wb * b.w, wa * a.x + wb * b.x, wa * a.y + wb * b.y, wa * a.z + wb * b.z)
+    let (wa, wb) = (
+        ((1.0 - s) * theta).sin() / theta.sin(),
+        (s * theta).sin() / theta.sin(),
+    );
+    Quat::new(
+        wa * a.w + wb * b.w,
+        wa * a.x + wb * b.x,
+        wa * a.y + wb * b.y,
+        wa * a.z + wb * b.z,
+    )
 }
 
 /// The glove's measurement noise.
@@ -225,18 +244,34 @@ pub fn render(
         if nominal > end_ms {
             break;
         }
-        let jitter = if k == 0 { 0.0 } else { (rng.r#gen::<f64>() * 2.0 - 1.0) * jitter_ms };
+        let jitter = if k == 0 {
+            0.0
+        } else {
+            (rng.r#gen::<f64>() * 2.0 - 1.0) * jitter_ms
+        };
         let t_ms = ((nominal + jitter) * 10.0).round() / 10.0;
         k += 1;
         let t_s = t_ms / 1000.0;
-        let Some(i) = script.phases.iter().position(|p| t_s < p.end_s).or(script.phases.len().checked_sub(1))
+        let Some(i) = script
+            .phases
+            .iter()
+            .position(|p| t_s < p.end_s)
+            .or(script.phases.len().checked_sub(1))
         else {
             break;
         };
         let p = &script.phases[i];
         let dur = (p.end_s - p.start_s).max(1e-6);
-        let prev_force = if i == 0 { 0.0 } else { script.phases[i - 1].force_n };
-        let prev_q = if i == 0 { script.initial_orientation } else { script.phases[i - 1].orientation };
+        let prev_force = if i == 0 {
+            0.0
+        } else {
+            script.phases[i - 1].force_n
+        };
+        let prev_q = if i == 0 {
+            script.initial_orientation
+        } else {
+            script.phases[i - 1].orientation
+        };
 
         let ramp = p.force_ramp_s.unwrap_or(dur).max(1e-6);
         let (sf, _) = min_jerk((t_s - p.start_s) / ramp);
@@ -264,7 +299,7 @@ pub fn render(
         );
         let axis = Vec3::new(gaussian(rng), gaussian(rng), gaussian(rng));
         let q_noise = Quat::from_axis_angle(axis, noise.orientation_sigma_rad() * gaussian(rng));
-        let q = q_noise.mul(q_true).normalized();
+        let q = q_noise.compose(q_true).normalized();
         let accel_glove = q.conjugate().rotate(accel_world);
         out.push(GloveSample {
             t_ms,
@@ -288,7 +323,15 @@ mod tests {
         let mut s = HandScript::new(Quat::IDENTITY);
         s.then(2.0, Some("move")).moving(0.3, 0.0, 0.0);
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let samples = render(&s, Hand::Right, 1.0, 0.0, 0.0, Noise { force_rel: 0.0 }, &mut rng);
+        let samples = render(
+            &s,
+            Hand::Right,
+            1.0,
+            0.0,
+            0.0,
+            Noise { force_rel: 0.0 },
+            &mut rng,
+        );
         let (mut v, mut x) = (0.0, 0.0);
         for w in samples.windows(2) {
             let dt = (w[1].t_ms - w[0].t_ms) / 1000.0;

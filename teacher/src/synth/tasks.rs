@@ -49,7 +49,7 @@ pub fn horizontal() -> Quat {
 
 /// The vertical grasp pitched by `deg` about world y (the hand follows a flip).
 fn pitched(deg: f64) -> Quat {
-    Quat::from_axis_angle(Vec3::Y, -deg.to_radians()).mul(vertical())
+    Quat::from_axis_angle(Vec3::Y, -deg.to_radians()).compose(vertical())
 }
 
 fn idle_hand(duration_s: f64) -> HandScript {
@@ -60,12 +60,25 @@ fn idle_hand(duration_s: f64) -> HandScript {
 
 /// A one-hand flip (tasks 1 and 2): approach with light contact, grasp the edge,
 /// lift it up and over while the hand pitches, release.
-fn flip(grasp_n: f64, flip_n: f64, forward_m: f64, up_m: f64, flip_end_s: f64, total_s: f64) -> HandScript {
+fn flip(
+    grasp_n: f64,
+    flip_n: f64,
+    forward_m: f64,
+    up_m: f64,
+    flip_end_s: f64,
+    total_s: f64,
+) -> HandScript {
     let mut s = HandScript::new(horizontal());
     s.then(1.5, None).turn(vertical(), Some(1.0));
-    s.then(3.5, Some("approach")).force(4.0, Some(0.25)).moving(0.25, 0.0, 0.0);
+    s.then(3.5, Some("approach"))
+        .force(4.0, Some(0.25))
+        .moving(0.25, 0.0, 0.0);
     s.then(4.7, Some("grasp")).force(grasp_n, None);
-    s.then(flip_end_s, Some("flip")).force(flip_n, Some(0.4)).wobble(1.5).moving(forward_m, 0.0, up_m).turn(pitched(45.0), None);
+    s.then(flip_end_s, Some("flip"))
+        .force(flip_n, Some(0.4))
+        .wobble(1.5)
+        .moving(forward_m, 0.0, up_m)
+        .turn(pitched(45.0), None);
     s.then(flip_end_s + 1.0, Some("release")).force(0.3, None);
     s.rest_until(total_s);
     s
@@ -75,9 +88,14 @@ fn flip(grasp_n: f64, flip_n: f64, forward_m: f64, up_m: f64, flip_end_s: f64, t
 fn lift_scale() -> HandScript {
     let mut s = HandScript::new(horizontal());
     s.then(1.5, None).turn(vertical(), Some(1.0));
-    s.then(3.0, Some("approach")).force(4.0, Some(0.25)).moving(0.20, 0.0, 0.0);
+    s.then(3.0, Some("approach"))
+        .force(4.0, Some(0.25))
+        .moving(0.20, 0.0, 0.0);
     s.then(4.5, Some("grasp")).force(60.0, None);
-    s.then(7.0, Some("lift")).force(64.0, Some(0.4)).wobble(1.5).moving(0.0, 0.0, 0.25);
+    s.then(7.0, Some("lift"))
+        .force(64.0, Some(0.4))
+        .wobble(1.5)
+        .moving(0.0, 0.0, 0.25);
     s.then(11.0, Some("hold")).wobble(2.0);
     // The person lets go after the demonstration; not a state of the task.
     s.then(11.5, None).force(0.0, None);
@@ -89,12 +107,22 @@ fn lift_scale() -> HandScript {
 fn chair_right() -> HandScript {
     let mut s = HandScript::new(horizontal());
     s.rest_until(5.0);
-    s.then(7.0, Some("searching horizontal")).force(4.0, Some(0.25)).moving(0.20, 0.0, 0.0);
-    s.then(8.0, Some("found")).force(8.0, Some(0.3)).turn(vertical(), Some(0.3));
+    s.then(7.0, Some("searching horizontal"))
+        .force(4.0, Some(0.25))
+        .moving(0.20, 0.0, 0.0);
+    s.then(8.0, Some("found"))
+        .force(8.0, Some(0.3))
+        .turn(vertical(), Some(0.3));
     s.then(9.5, Some("grasp")).force(34.0, None);
-    s.then(13.0, Some("hold vertical")).force(37.0, Some(0.3)).wobble(1.0).moving(0.0, 0.0, 0.15);
+    s.then(13.0, Some("hold vertical"))
+        .force(37.0, Some(0.3))
+        .wobble(1.0)
+        .moving(0.0, 0.0, 0.15);
     s.then(15.0, Some("Keep State")).wobble(1.0);
-    s.then(17.2, Some("pull_out")).force(19.0, Some(0.5)).wobble(1.0).moving(0.0, 0.15, 0.12);
+    s.then(17.2, Some("pull_out"))
+        .force(19.0, Some(0.5))
+        .wobble(1.0)
+        .moving(0.0, 0.15, 0.12);
     s.then(20.0, Some("Keep State")).wobble(0.8);
     s.then(20.4, None).force(0.0, None);
     s.rest_until(21.0);
@@ -105,11 +133,18 @@ fn chair_right() -> HandScript {
 fn chair_left() -> HandScript {
     let mut s = HandScript::new(vertical());
     s.rest_until(13.0);
-    s.then(13.8, Some("searching vertical")).force(4.0, Some(0.2)).moving(0.10, 0.0, 0.0);
+    s.then(13.8, Some("searching vertical"))
+        .force(4.0, Some(0.2))
+        .moving(0.10, 0.0, 0.0);
     s.then(14.3, Some("found")).force(9.0, Some(0.2));
     s.then(15.0, Some("grasp")).force(42.0, None);
-    s.then(17.2, Some("pull_out")).force(65.0, Some(0.6)).wobble(1.5).moving(0.0, -0.15, 0.0);
-    s.then(20.0, Some("Keep State")).force(60.0, Some(0.5)).wobble(1.0);
+    s.then(17.2, Some("pull_out"))
+        .force(65.0, Some(0.6))
+        .wobble(1.5)
+        .moving(0.0, -0.15, 0.0);
+    s.then(20.0, Some("Keep State"))
+        .force(60.0, Some(0.5))
+        .wobble(1.0);
     s.then(20.4, None).force(0.0, None);
     s.rest_until(21.0);
     s
