@@ -7,10 +7,12 @@
 //! parsing of its own types: zenoh, iceoryx2, rapier3d and tokio never appear here.
 
 pub mod catalog;
+pub mod codec;
 pub mod fsutil;
 pub mod hand;
 pub mod math;
 pub mod paper;
+pub mod program;
 pub mod task;
 pub mod teaching;
 

@@ -4,8 +4,10 @@
 //! demonstrations ([`synth`]). Transport-free: publishing a program over zenoh is
 //! the one place it touches the network.
 
+pub mod allocate;
 pub mod classify;
 pub mod cli;
+pub mod cooperation;
 pub mod demo;
 pub mod features;
 pub mod segment;

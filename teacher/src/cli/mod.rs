@@ -2,6 +2,7 @@
 
 mod answers;
 mod classify;
+mod explain;
 mod import;
 mod input;
 mod segment;
@@ -43,6 +44,8 @@ enum Command {
     Segment(segment::Args),
     /// Classify the task: manipulation style and bimanual class.
     Classify(classify::Args),
+    /// Dry-run the allocation: which robots, and why, rule by rule.
+    Explain(explain::Args),
 }
 
 /// Runs the command line; the binary's whole `main`.
@@ -53,6 +56,7 @@ pub fn main() -> ExitCode {
         Command::Import(a) => import::run(a),
         Command::Segment(a) => segment::run(a),
         Command::Classify(a) => classify::run(a),
+        Command::Explain(a) => explain::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,186 @@
+//! Verifying a coordination net before it is emitted: every transition can fire, no
+//! deadlock is reachable, every robot reaches its final state, and the net stays
+//! safe (never two tokens on one condition).
+//!
+//! Small nets are explored exhaustively (breadth-first over reachable markings). A
+//! net too large to enumerate is checked on one maximal firing sequence when it is
+//! conflict-free: in a conflict-free net an enabled transition stays enabled until
+//! it fires, so every maximal firing sequence fires the same transitions and ends in
+//! the same marking (Keller's theorem for persistent systems). The compiler's nets
+//! are conflict-free by construction; a net that is neither small nor conflict-free
+//! is refused rather than half-checked.
+
+use std::collections::{HashSet, VecDeque};
+use std::fmt;
+
+use super::net::{CoordinationNet, Marking, PlaceKind, TransitionKind};
+
+/// Most markings the exhaustive exploration visits.
+pub const EXHAUSTIVE_LIMIT: usize = 200_000;
+
+/// How the net was checked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Every reachable marking visited.
+    Exhaustive {
+        /// How many.
+        markings: usize,
+    },
+    /// One maximal firing sequence of a conflict-free net.
+    Persistent {
+        /// Its length.
+        firings: usize,
+    },
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Method::Exhaustive { markings } => write!(f, "all {markings} reachable markings explored"),
+            Method::Persistent { firings } => {
+                write!(f, "conflict-free net: one maximal firing sequence of {firings} transitions checked")
+            }
+        }
+    }
+}
+
+/// Why a net is refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum NetError {
+    /// A reachable marking where nothing can fire and not every robot is done.
+    #[error("deadlock: {0}")]
+    Deadlock(String),
+    /// A transition that can never fire.
+    #[error("transition {0:?} can never fire")]
+    Dead(String),
+    /// Firing would put a second token on a condition.
+    #[error("unsafe net: firing {transition:?} would mark {place:?} twice")]
+    Unsafe {
+        /// The transition.
+        transition: String,
+        /// The place already marked.
+        place: String,
+    },
+    /// Too large to explore and not conflict-free.
+    #[error("the net has more than {EXHAUSTIVE_LIMIT} reachable markings and competing transitions; it cannot be verified")]
+    TooLarge,
+}
+
+/// Explains a deadlock: for each start transition with some but not all inputs
+/// marked, which conditions it still waits for.
+fn explain_deadlock(net: &CoordinationNet, m: &Marking) -> String {
+    let mut waits = Vec::new();
+    for t in &net.transitions {
+        let TransitionKind::Start { .. } = t.kind else { continue };
+        let have: Vec<u32> = t.pre.iter().copied().filter(|&p| m.has(p)).collect();
+        if have.is_empty() || have.len() == t.pre.len() {
+            continue;
+        }
+        let missing: Vec<&str> =
+            t.pre.iter().filter(|&&p| !m.has(p)).map(|&p| net.places[p as usize].name.as_str()).collect();
+        waits.push(format!("{} waits for {}", t.name, missing.join(" and ")));
+    }
+    if waits.is_empty() {
+        let marked: Vec<&str> = m.places().iter().map(|&p| net.places[p as usize].name.as_str()).collect();
+        return format!("nothing can fire with {} marked", marked.join(", "));
+    }
+    format!("these states wait on each other: {}", waits.join("; "))
+}
+
+/// Checks the net; returns how.
+pub fn check(net: &CoordinationNet) -> Result<Method, NetError> {
+    match exhaustive(net)? {
+        Some(markings) => Ok(Method::Exhaustive { markings }),
+        None if net.conflict_free() => persistent(net).map(|firings| Method::Persistent { firings }),
+        None => Err(NetError::TooLarge),
+    }
+}
+
+fn unsafe_error(net: &CoordinationNet, t: usize, p: u32) -> NetError {
+    NetError::Unsafe { transition: net.transitions[t].name.clone(), place: net.places[p as usize].name.clone() }
+}
+
+/// Breadth-first exploration; `None` when the limit was hit.
+pub fn exhaustive(net: &CoordinationNet) -> Result<Option<usize>, NetError> {
+    let start = net.initial_marking();
+    let mut seen: HashSet<Marking> = HashSet::new();
+    let mut queue = VecDeque::new();
+    let mut fired = vec![false; net.transitions.len()];
+    seen.insert(start.clone());
+    queue.push_back(start);
+    while let Some(m) = queue.pop_front() {
+        let mut any = false;
+        for t in 0..net.transitions.len() {
+            if let Some(p) = net.contact(&m, t) {
+                return Err(unsafe_error(net, t, p));
+            }
+            if !net.enabled(&m, t) {
+                continue;
+            }
+            any = true;
+            fired[t] = true;
+            let mut next = m.clone();
+            net.fire(&mut next, t);
+            if seen.insert(next.clone()) {
+                if seen.len() > EXHAUSTIVE_LIMIT {
+                    return Ok(None);
+                }
+                queue.push_back(next);
+            }
+        }
+        if !any && !net.is_final(&m) {
+            return Err(NetError::Deadlock(explain_deadlock(net, &m)));
+        }
+    }
+    if let Some(t) = fired.iter().position(|f| !f) {
+        return Err(NetError::Dead(net.transitions[t].name.clone()));
+    }
+    Ok(Some(seen.len()))
+}
+
+/// One maximal firing sequence, firing the lowest enabled transition each time.
+pub fn persistent(net: &CoordinationNet) -> Result<usize, NetError> {
+    let mut m = net.initial_marking();
+    let mut fired = vec![false; net.transitions.len()];
+    let mut count = 0;
+    // Each transition of an acyclic compiled net fires once; a bound catches cycles.
+    let bound = 4 * net.transitions.len() + 16;
+    loop {
+        let mut next = None;
+        for t in 0..net.transitions.len() {
+            if let Some(p) = net.contact(&m, t) {
+                return Err(unsafe_error(net, t, p));
+            }
+            if net.enabled(&m, t) {
+                next = Some(t);
+                break;
+            }
+        }
+        let Some(t) = next else { break };
+        net.fire(&mut m, t);
+        fired[t] = true;
+        count += 1;
+        if count > bound {
+            return Err(NetError::Deadlock("the net fires without end (a cycle that never reaches the final marking)".into()));
+        }
+    }
+    if !net.is_final(&m) {
+        return Err(NetError::Deadlock(explain_deadlock(net, &m)));
+    }
+    if let Some(t) = fired.iter().position(|f| !f) {
+        return Err(NetError::Dead(net.transitions[t].name.clone()));
+    }
+    Ok(count)
+}
+
+/// Robots that never reach their `Done` place in the final marking of a run —
+/// used by messages; the checks above already guarantee none.
+pub fn done_places(net: &CoordinationNet) -> Vec<u32> {
+    net.places
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| matches!(p.kind, PlaceKind::Done { .. }))
+        .map(|(i, _)| i as u32)
+        .collect()
+}

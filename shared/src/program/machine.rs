@@ -1,0 +1,236 @@
+//! One robot's program: a state machine whose states are ordered steps of basic
+//! behaviors, each step running until its stop event (the paper's Fig. 8).
+
+use serde::{Deserialize, Serialize};
+
+use crate::hand::Hand;
+
+/// A basic behavior a robot can perform (the paper's §3.2.2: open/close gripper, lift
+/// up/down, move forward/backward, turn, hold, push, support, wait). Several actions
+/// in one step run at once.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "behavior", rename_all = "snake_case")]
+pub enum Action {
+    /// Open the jaws to `opening_m`.
+    OpenGripper {
+        /// Target jaw opening, metres.
+        opening_m: f32,
+    },
+    /// Close the jaws until they squeeze with `force_n`.
+    CloseGripper {
+        /// Commanded grasping force, newtons (at most the tool's limit).
+        force_n: f32,
+    },
+    /// Move the lift axis up (positive) or down (negative).
+    Lift {
+        /// Lift speed, m/s; negative lowers.
+        speed_mps: f32,
+        /// Follow the object's horizontal pull with the base while lifting (a flip
+        /// pivots the object about its far edge, so the grasp must travel forward).
+        comply: bool,
+    },
+    /// Drive the base straight, forward (positive) or backward (negative).
+    Drive {
+        /// Base speed, m/s.
+        speed_mps: f32,
+    },
+    /// Turn the base in place.
+    Turn {
+        /// Yaw rate, rad/s, counter-clockwise positive.
+        rate_radps: f32,
+    },
+    /// Keep everything where it is: base stopped, lift and grip held.
+    Hold,
+    /// Drive forward against the object, pressing with at most `force_n`.
+    Push {
+        /// Largest contact force to press with, newtons.
+        force_n: f32,
+        /// Approach speed, m/s.
+        speed_mps: f32,
+    },
+    /// Hold the object against slipping: keep the grip, base braked, lift held.
+    Support,
+    /// Do nothing (the base stopped), until the step's event.
+    Wait,
+}
+
+impl Action {
+    /// The behavior's name as the behavior library lists it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Action::OpenGripper { .. } => "open_gripper",
+            Action::CloseGripper { .. } => "close_gripper",
+            Action::Lift { speed_mps, .. } if *speed_mps < 0.0 => "lift_down",
+            Action::Lift { .. } => "lift_up",
+            Action::Drive { speed_mps } if *speed_mps < 0.0 => "move_backward",
+            Action::Drive { .. } => "move_forward",
+            Action::Turn { .. } => "turn",
+            Action::Hold => "hold",
+            Action::Push { .. } => "push",
+            Action::Support => "support",
+            Action::Wait => "wait",
+        }
+    }
+}
+
+/// A robot sensor a stop event can watch (each is a basic node of the robot).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sensor {
+    /// Jaw force, newtons.
+    JawForce,
+    /// Jaw opening, metres.
+    JawOpening,
+    /// Lift height above its lowest position, metres.
+    LiftHeight,
+    /// Distance travelled by the base since the step began, metres.
+    Travelled,
+    /// Forward distance ray, metres.
+    Distance,
+    /// Horizontal load on the tool along the robot's forward axis, newtons.
+    Load,
+}
+
+/// Comparison of a stop event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cmp {
+    /// At or above.
+    AtLeast,
+    /// At or below.
+    AtMost,
+}
+
+/// When a step ends (the paper's events: contact, value; plus force, distance, timeout).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum StopEvent {
+    /// The jaws touch something (the object or the environment).
+    Contact,
+    /// A sensor reaches a value.
+    Value {
+        /// Which sensor.
+        sensor: Sensor,
+        /// Which way.
+        cmp: Cmp,
+        /// The threshold, in the sensor's unit.
+        value: f32,
+    },
+    /// The jaw force rises to at least `newtons`.
+    ForceAbove {
+        /// Threshold, newtons.
+        newtons: f32,
+    },
+    /// The jaw force falls to at most `newtons`.
+    ForceBelow {
+        /// Threshold, newtons.
+        newtons: f32,
+    },
+    /// The forward ray sees something within `metres`.
+    Distance {
+        /// Threshold, metres.
+        metres: f32,
+    },
+    /// A time has passed since the step began (simulated or robot time).
+    Timeout {
+        /// Duration, milliseconds.
+        ms: u32,
+    },
+}
+
+/// One step of a state: actions run together until the stop event; steps run in
+/// priority order (the order they were added, as the paper's mapping GUI does).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Step {
+    /// Order within the state; lower runs first.
+    pub priority: u8,
+    /// What the robot does during the step.
+    pub actions: Vec<Action>,
+    /// When the step ends.
+    pub until: StopEvent,
+    /// The step fails if its event has not fired by then, milliseconds.
+    pub timeout_ms: u32,
+}
+
+/// Where a robot state came from in the demonstration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateOrigin {
+    /// The hand whose state this robot replicates.
+    pub hand: Hand,
+    /// The demonstrated state's name.
+    pub name: String,
+    /// Demonstrated start, ms.
+    pub start_ms: f64,
+    /// Demonstrated end, ms.
+    pub end_ms: f64,
+}
+
+/// One state of a robot's program.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotState {
+    /// The state's name (the demonstration's, or the teacher's for added states).
+    pub name: String,
+    /// The demonstrated state it replicates; `None` for a state the allocator added
+    /// (a support robot's approach and hold).
+    pub origin: Option<StateOrigin>,
+    /// The steps, in priority order.
+    pub steps: Vec<Step>,
+    /// Expected duration, ms of robot time (from the demonstration, scaled).
+    pub expected_ms: u32,
+    /// The state is overdue after this long, ms of robot time: a fault.
+    pub deadline_ms: u32,
+    /// The state starts with the object already in the robot's jaws. A robot that
+    /// takes over another's work must replay from the last state where this is false.
+    pub needs_grip: bool,
+}
+
+/// How a state machine leaves a state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Exit {
+    /// Every step's event fired.
+    Completed,
+    /// A step or the state passed its deadline.
+    TimedOut,
+}
+
+/// A transition of a robot's state machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MachineTransition {
+    /// From this state index.
+    pub from: u16,
+    /// On this exit.
+    pub on: Exit,
+    /// To this state index; `None` ends the program (completed) or faults it (timed out).
+    pub to: Option<u16>,
+}
+
+/// A robot's whole program.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateMachine {
+    /// The robot it runs on.
+    pub robot: String,
+    /// The states, in order; the first is initial.
+    pub states: Vec<RobotState>,
+    /// The transitions.
+    pub transitions: Vec<MachineTransition>,
+}
+
+impl StateMachine {
+    /// Builds the usual linear machine: each state completes into the next, the last
+    /// completes the program, a timeout faults it.
+    pub fn linear(robot: String, states: Vec<RobotState>) -> StateMachine {
+        let n = states.len() as u16;
+        let mut transitions = Vec::new();
+        for i in 0..n {
+            transitions.push(MachineTransition { from: i, on: Exit::Completed, to: (i + 1 < n).then_some(i + 1) });
+            transitions.push(MachineTransition { from: i, on: Exit::TimedOut, to: None });
+        }
+        StateMachine { robot, states, transitions }
+    }
+
+    /// Index of the state named `name`.
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.states.iter().position(|s| s.name == name)
+    }
+}
