@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::task::{GraspOrientation, kgf_to_n};
 
 /// One kind of robot and how many are available.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 #[serde(deny_unknown_fields)]
 pub struct RobotType {
     /// Type name, unique in the catalog; robot ids are `<name>-<n>`.
@@ -30,7 +30,7 @@ pub struct RobotType {
     pub dof: u32,
     /// Whether the base can drive.
     pub mobile: bool,
-    /// Travel of the lift axis, metres. Default: 0.35 m with a lift axis (dof ≥ 3), else 0.
+    /// Travel of the lift axis, metres. Default: 0.45 m with a lift axis (dof ≥ 3), else 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lift_travel_m: Option<f64>,
     /// Top speed of the base, m/s. Default: 1.2 m/s (Pioneer 3).
@@ -71,7 +71,7 @@ impl RobotType {
 }
 
 /// The robots available to a task.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 #[serde(deny_unknown_fields)]
 pub struct Catalog {
     /// The robot types, in file order.

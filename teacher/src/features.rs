@@ -37,6 +37,10 @@ pub struct StateFeatures {
     pub peak_at_ms: f64,
     /// Mean smoothed force, newtons.
     pub mean_force_n: f64,
+    /// Smoothed force at the state's start (mean of its first three samples), N.
+    pub start_force_n: f64,
+    /// Smoothed force at the state's end (mean of its last three samples), N.
+    pub end_force_n: f64,
     /// Grasp orientation, judged over the samples carrying at least half the peak.
     pub grasp: GraspOrientation,
     /// Mean |cos| between the closing axis and world z over those samples.
@@ -155,6 +159,9 @@ impl<'a> Signals<'a> {
         } else {
             force.iter().sum::<f64>() / force.len() as f64
         };
+        let edge = |s: &[f64]| if s.is_empty() { 0.0 } else { s.iter().sum::<f64>() / s.len() as f64 };
+        let start_force_n = edge(&force[..force.len().min(3)]);
+        let end_force_n = edge(&force[force.len().saturating_sub(3)..]);
         let (grasp, cos) = grasp_orientation(samples, force);
         let displacement_m = self.displacement(state.hand, state.start_ms, state.end_ms);
         let rotation_deg = match (samples.first(), samples.last()) {
@@ -173,6 +180,8 @@ impl<'a> Signals<'a> {
                 .map(|s| s.t_ms)
                 .unwrap_or(state.start_ms),
             mean_force_n: mean,
+            start_force_n,
+            end_force_n,
             grasp,
             closing_axis_z_cos: cos,
             motion: motion_direction(displacement_m),

@@ -6,10 +6,12 @@
 
 pub mod allocate;
 pub mod classify;
+pub mod compile;
 pub mod cli;
 pub mod cooperation;
 pub mod demo;
 pub mod features;
+pub mod mapping;
 pub mod segment;
 pub mod signal;
 pub mod states;

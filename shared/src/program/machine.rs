@@ -8,7 +8,7 @@ use crate::hand::Hand;
 /// A basic behavior a robot can perform (the paper's §3.2.2: open/close gripper, lift
 /// up/down, move forward/backward, turn, hold, push, support, wait). Several actions
 /// in one step run at once.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 #[serde(tag = "behavior", rename_all = "snake_case")]
 pub enum Action {
     /// Open the jaws to `opening_m`.
@@ -20,6 +20,11 @@ pub enum Action {
     CloseGripper {
         /// Commanded grasping force, newtons (at most the tool's limit).
         force_n: f32,
+    },
+    /// Move the lift axis to a height.
+    LiftTo {
+        /// Where to.
+        target: LiftTarget,
     },
     /// Move the lift axis up (positive) or down (negative).
     Lift {
@@ -59,6 +64,7 @@ impl Action {
     pub fn name(&self) -> &'static str {
         match self {
             Action::OpenGripper { .. } => "open_gripper",
+            Action::LiftTo { .. } => "lift_to",
             Action::CloseGripper { .. } => "close_gripper",
             Action::Lift { speed_mps, .. } if *speed_mps < 0.0 => "lift_down",
             Action::Lift { .. } => "lift_up",
@@ -73,8 +79,24 @@ impl Action {
     }
 }
 
+/// A lift height a program can name.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[serde(tag = "to", rename_all = "snake_case")]
+pub enum LiftTarget {
+    /// An absolute height above the lift's lowest position, metres.
+    Metres {
+        /// The height.
+        m: f32,
+    },
+    /// The height of the object's grasp feature at this robot's site. The gloves
+    /// measure no absolute position, so this is deployment knowledge (the paper
+    /// assumes "the position of the robots with reference to the object is known"):
+    /// each agent is told its site's grasp height when it starts.
+    GraspSite,
+}
+
 /// A robot sensor a stop event can watch (each is a basic node of the robot).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 #[serde(rename_all = "snake_case")]
 pub enum Sensor {
     /// Jaw force, newtons.
@@ -83,7 +105,7 @@ pub enum Sensor {
     JawOpening,
     /// Lift height above its lowest position, metres.
     LiftHeight,
-    /// Distance travelled by the base since the step began, metres.
+    /// Distance travelled by the base (odometry), metres.
     Travelled,
     /// Forward distance ray, metres.
     Distance,
@@ -92,7 +114,7 @@ pub enum Sensor {
 }
 
 /// Comparison of a stop event.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 #[serde(rename_all = "snake_case")]
 pub enum Cmp {
     /// At or above.
@@ -102,7 +124,7 @@ pub enum Cmp {
 }
 
 /// When a step ends (the paper's events: contact, value; plus force, distance, timeout).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 #[serde(tag = "event", rename_all = "snake_case")]
 pub enum StopEvent {
     /// The jaws touch something (the object or the environment).
@@ -131,6 +153,17 @@ pub enum StopEvent {
         /// Threshold, metres.
         metres: f32,
     },
+    /// A sensor has changed by `by` since the step began (positive: risen by at
+    /// least `by`; negative: fallen by at least `-by`).
+    Changed {
+        /// Which sensor.
+        sensor: Sensor,
+        /// Signed change, in the sensor's unit.
+        by: f32,
+    },
+    /// Every positioning action of the step (`lift_to`, `open_gripper`) has reached
+    /// its target.
+    Reached,
     /// A time has passed since the step began (simulated or robot time).
     Timeout {
         /// Duration, milliseconds.
@@ -140,7 +173,7 @@ pub enum StopEvent {
 
 /// One step of a state: actions run together until the stop event; steps run in
 /// priority order (the order they were added, as the paper's mapping GUI does).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct Step {
     /// Order within the state; lower runs first.
     pub priority: u8,
@@ -153,7 +186,7 @@ pub struct Step {
 }
 
 /// Where a robot state came from in the demonstration.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct StateOrigin {
     /// The hand whose state this robot replicates.
     pub hand: Hand,
@@ -166,7 +199,7 @@ pub struct StateOrigin {
 }
 
 /// One state of a robot's program.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct RobotState {
     /// The state's name (the demonstration's, or the teacher's for added states).
     pub name: String,
@@ -185,7 +218,7 @@ pub struct RobotState {
 }
 
 /// How a state machine leaves a state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 #[serde(rename_all = "snake_case")]
 pub enum Exit {
     /// Every step's event fired.
@@ -195,7 +228,7 @@ pub enum Exit {
 }
 
 /// A transition of a robot's state machine.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct MachineTransition {
     /// From this state index.
     pub from: u16,
@@ -206,7 +239,7 @@ pub struct MachineTransition {
 }
 
 /// A robot's whole program.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct StateMachine {
     /// The robot it runs on.
     pub robot: String,

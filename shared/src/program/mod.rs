@@ -15,12 +15,12 @@ use crate::hand::Hand;
 use crate::task::{BimanualClass, ManipulationStyle, Role};
 
 pub use codec::{CodecError, ProgramHash, decode_program, encode_program};
-pub use machine::{Action, Cmp, Exit, MachineTransition, RobotState, Sensor, StateMachine, StateOrigin, Step, StopEvent};
+pub use machine::{Action, Cmp, Exit, LiftTarget, MachineTransition, RobotState, Sensor, StateMachine, StateOrigin, Step, StopEvent};
 pub use net::{CoordinationNet, Marking, Place, PlaceKind, Transition, TransitionKind};
 pub use sync::{StateRef, Sync, SyncError, build_net};
 
 /// What the program was compiled from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct TaskSummary {
     /// A name for the task (the demonstration directory or paper task).
     pub name: String,
@@ -37,7 +37,7 @@ pub struct TaskSummary {
 }
 
 /// One robot the program needs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct RobotSlot {
     /// The robot's id, e.g. `lift-1`.
     pub id: String,
@@ -50,7 +50,7 @@ pub struct RobotSlot {
 }
 
 /// A whole fleet program.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct FleetProgram {
     /// What it was taught from.
     pub task: TaskSummary,

@@ -15,7 +15,7 @@
 use serde::{Deserialize, Serialize};
 
 /// What a place stands for.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum PlaceKind {
     /// Robot `robot` may start its state `state` (it has finished the one before).
@@ -42,7 +42,7 @@ pub enum PlaceKind {
 }
 
 /// A condition of the net.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct Place {
     /// Human-readable name, e.g. `lift-1 ready for "grasp"`.
     pub name: String,
@@ -51,7 +51,7 @@ pub struct Place {
 }
 
 /// What a transition does.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum TransitionKind {
     /// The master authorizes these robots to start these states, all at once.
@@ -69,7 +69,7 @@ pub enum TransitionKind {
 }
 
 /// An event of the net.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct Transition {
     /// Human-readable name.
     pub name: String,
@@ -84,7 +84,7 @@ pub struct Transition {
 }
 
 /// The coordination net of a fleet program.
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct CoordinationNet {
     /// The conditions.
     pub places: Vec<Place>,
@@ -95,7 +95,7 @@ pub struct CoordinationNet {
 }
 
 /// Which places hold a token (a condition/event net is safe: at most one per place).
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct Marking(pub Vec<u64>);
 
 impl Marking {

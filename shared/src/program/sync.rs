@@ -10,7 +10,7 @@ use super::net::{CoordinationNet, PlaceKind, TransitionKind};
 pub type StateRef = (u16, u16);
 
 /// One synchronisation requirement.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 #[serde(tag = "sync", rename_all = "snake_case")]
 pub enum Sync {
     /// These states start at once (task 3's two lift robots lifting together, task 4's

@@ -2,9 +2,13 @@
 
 mod answers;
 mod classify;
+mod compile;
 mod explain;
 mod import;
 mod input;
+mod inspect;
+mod map;
+mod pipeline;
 mod segment;
 mod synth;
 
@@ -46,6 +50,12 @@ enum Command {
     Classify(classify::Args),
     /// Dry-run the allocation: which robots, and why, rule by rule.
     Explain(explain::Args),
+    /// Show the behaviors each robot will perform for each state.
+    Map(map::Args),
+    /// Compile the verified, hashed fleet program.
+    Compile(compile::Args),
+    /// Verify a .fleet program and summarise it.
+    Inspect(inspect::Args),
 }
 
 /// Runs the command line; the binary's whole `main`.
@@ -57,6 +67,9 @@ pub fn main() -> ExitCode {
         Command::Segment(a) => segment::run(a),
         Command::Classify(a) => classify::run(a),
         Command::Explain(a) => explain::run(a),
+        Command::Map(a) => map::run(a),
+        Command::Compile(a) => compile::run(a),
+        Command::Inspect(a) => inspect::run(a),
     };
     match result {
         Ok(code) => code,

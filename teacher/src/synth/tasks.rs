@@ -95,7 +95,7 @@ fn lift_scale() -> HandScript {
     s.then(7.0, Some("lift"))
         .force(64.0, Some(0.4))
         .wobble(1.5)
-        .moving(0.0, 0.0, 0.25);
+        .moving(0.0, 0.0, 0.15);
     s.then(11.0, Some("hold")).wobble(2.0);
     // The person lets go after the demonstration; not a state of the task.
     s.then(11.5, None).force(0.0, None);

@@ -1,0 +1,88 @@
+//! `teacher compile`: the verified, hashed fleet program.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+
+use super::pipeline::{PipelineArgs, prepare};
+use crate::compile::{Input, compile, dot::to_dot, source_digest};
+
+/// Extra renderings of the program.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Emit {
+    /// The program as JSON.
+    Json,
+    /// Graphviz DOT of the state machines and the coordination net.
+    Dot,
+}
+
+/// Arguments of `teacher compile`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pipeline: PipelineArgs,
+    /// Where to write the `.fleet` program.
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write the program as JSON or DOT (beside --out, or to --emit-out).
+    #[arg(long, value_enum)]
+    emit: Vec<Emit>,
+    /// Path for the emitted rendering (one --emit only).
+    #[arg(long)]
+    emit_out: Option<PathBuf>,
+    /// A name for the task (default: the demonstration's directory).
+    #[arg(long)]
+    name: Option<String>,
+}
+
+/// Runs `teacher compile`.
+pub fn run(a: Args) -> Result<ExitCode> {
+    let p = prepare(&a.pipeline)?;
+    let name = a.name.clone().unwrap_or_else(|| {
+        a.pipeline
+            .demo
+            .demo
+            .parent()
+            .and_then(|d| d.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .filter(|n| !n.is_empty())
+            .unwrap_or_else(|| "demonstration".into())
+    });
+    let compiled = compile(Input {
+        task_name: &name,
+        classification: &p.classification,
+        allocation: &p.allocation,
+        mapping: &p.mapping,
+        mapping_file: p.mapping_file.as_ref().map(|(f, o)| (f, o.as_str())),
+        catalog: &p.catalog,
+        source_digest: source_digest(&p.taught.demo.data, &p.taught.states),
+    })?;
+    manyhands_shared::fsutil::write_atomic(&a.out, &compiled.bytes)
+        .with_context(|| format!("cannot write {}", a.out.display()))?;
+    if a.emit.len() > 1 && a.emit_out.is_some() {
+        anyhow::bail!("--emit-out takes one --emit; give one, or let each go beside --out");
+    }
+    for e in &a.emit {
+        let (text, ext) = match e {
+            Emit::Json => (serde_json::to_string_pretty(&compiled.program)?, "json"),
+            Emit::Dot => (to_dot(&compiled.program), "dot"),
+        };
+        let path = a.emit_out.clone().unwrap_or_else(|| a.out.with_extension(ext));
+        manyhands_shared::fsutil::write_atomic(&path, text.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    let prog = &compiled.program;
+    println!(
+        "wrote {} ({} bytes): {} robot(s), {} states, {} synchronisations; net: {}; hash {}",
+        a.out.display(),
+        compiled.bytes.len(),
+        prog.robots.len(),
+        prog.machines.iter().map(|m| m.states.len()).sum::<usize>(),
+        prog.syncs.len(),
+        compiled.method,
+        compiled.hash
+    );
+    Ok(ExitCode::SUCCESS)
+}

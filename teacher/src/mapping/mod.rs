@@ -1,0 +1,252 @@
+//! Mapping states to robot behaviors (the paper's §3.2.2, Fig. 8): every state a
+//! robot performs becomes ordered steps of basic behaviors with stop events, from
+//! the default templates or a mapping file.
+
+pub mod file;
+pub mod library;
+pub mod primitive;
+pub mod templates;
+
+use serde::Serialize;
+
+use manyhands_shared::catalog::{Catalog, RobotType};
+use manyhands_shared::program::{StateOrigin, Step};
+use manyhands_shared::task::{BimanualClass, Role};
+use manyhands_shared::teaching::StatesFile;
+use manyhands_shared::Hand;
+
+use crate::allocate::Allocation;
+use crate::classify::Classification;
+use file::{MappingError, MappingFile};
+use primitive::{Primitive, forward_axis, primitive_of};
+
+/// Where a state's steps came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepsFrom {
+    /// The default template of its primitive.
+    Template,
+    /// The mapping file.
+    MappingFile,
+    /// The support robot's fixed program (rule 8).
+    Support,
+}
+
+/// One state a robot will perform.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlannedState {
+    /// Unique name within the robot.
+    pub name: String,
+    /// The demonstrated state it replicates (`None` for a support robot's states).
+    pub origin: Option<StateOrigin>,
+    /// Index of that state in the states file.
+    #[serde(skip)]
+    pub origin_index: Option<usize>,
+    /// Its primitive, when it replicates a demonstrated state.
+    pub primitive: Option<Primitive>,
+    /// The steps.
+    pub steps: Vec<Step>,
+    /// Where the steps came from.
+    pub from: StepsFrom,
+    /// Expected duration, ms of robot time.
+    pub expected_ms: u32,
+    /// Deadline, ms of robot time.
+    pub deadline_ms: u32,
+    /// Starts with the object in the jaws.
+    pub needs_grip: bool,
+}
+
+/// One robot's plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobotPlan {
+    /// Robot id.
+    pub id: String,
+    /// Catalog type.
+    pub robot_type: String,
+    /// Role.
+    pub role: Role,
+    /// The hand replicated, if any.
+    pub hand: Option<Hand>,
+    /// The robot's forward axis in the demonstration's horizontal plane.
+    pub forward: [f64; 2],
+    /// Its states, in order.
+    pub states: Vec<PlannedState>,
+}
+
+/// The whole mapping.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Mapping {
+    /// One plan per allocated robot, allocation order.
+    pub robots: Vec<RobotPlan>,
+}
+
+fn unique(names: &mut Vec<String>, name: &str) -> String {
+    let mut k = 1;
+    let mut n = name.to_string();
+    while names.contains(&n) {
+        k += 1;
+        n = format!("{name} ({k})");
+    }
+    names.push(n.clone());
+    n
+}
+
+/// Which demonstrated states a robot replicates: its hand's states (both hands'
+/// for rule 3), skipping `Idle` and a `Keep State` without force.
+fn replicated(role: Role, hand: Option<Hand>, main_hand: Option<Hand>, c: &Classification, bimanual: BimanualClass) -> Vec<usize> {
+    let of_hand = |h: Hand| -> Vec<usize> { (0..c.states.len()).filter(|&i| c.states[i].hand == h).collect() };
+    match role {
+        Role::Right | Role::Left => of_hand(hand.expect("hand roles carry their hand")),
+        Role::Assist => main_hand.map(of_hand).unwrap_or_default(),
+        Role::Both => {
+            if bimanual == BimanualClass::Symmetric {
+                of_hand(Hand::Right)
+            } else {
+                let mut v: Vec<usize> = (0..c.states.len()).collect();
+                v.sort_by(|&a, &b| c.states[a].start_ms.total_cmp(&c.states[b].start_ms));
+                v
+            }
+        }
+        Role::Support => Vec::new(),
+    }
+}
+
+fn type_of<'a>(catalog: &'a Catalog, name: &str) -> &'a RobotType {
+    catalog.get(name).expect("allocated robots come from the catalog")
+}
+
+/// Maps every allocated robot's states with the default templates, then applies the
+/// mapping file's overrides (validated against each robot's behavior library).
+pub fn map(
+    allocation: &Allocation,
+    classification: &Classification,
+    states: &StatesFile,
+    catalog: &Catalog,
+    overrides: Option<(&MappingFile, &str)>,
+) -> Result<Mapping, MappingError> {
+    let c = classification;
+    // Features are indexed apart from the states file; synchronisation speaks of the file.
+    let file_index = |f: &crate::features::StateFeatures| {
+        states.states.iter().position(|s| s.hand == f.hand && s.name == f.name && s.start_ms == f.start_ms)
+    };
+    let mut robots = Vec::new();
+    let main_hand = allocation.robots.iter().find_map(|r| r.hand);
+    for a in &allocation.robots {
+        let t = type_of(catalog, &a.robot_type);
+        let idx = replicated(a.role, a.hand, main_hand, c, allocation.bimanual);
+        let feats: Vec<&crate::features::StateFeatures> = idx.iter().map(|&i| &c.states[i]).collect();
+        let forward = forward_axis(&feats);
+        let mut names = Vec::new();
+        let mut planned = Vec::new();
+        if a.role == Role::Support {
+            for (name, steps, needs_grip) in templates::support_states(t) {
+                let (expected_ms, deadline_ms) = templates::timing(2_000.0);
+                planned.push(PlannedState {
+                    name: unique(&mut names, name),
+                    origin: None,
+                    origin_index: None,
+                    primitive: None,
+                    steps,
+                    from: StepsFrom::Support,
+                    expected_ms,
+                    deadline_ms,
+                    needs_grip,
+                });
+            }
+        }
+        for f in &feats {
+            let p = primitive_of(f, forward);
+            let demo_ms = f.end_ms - f.start_ms;
+            let (expected_ms, deadline_ms) = templates::timing(demo_ms);
+            planned.push(PlannedState {
+                name: unique(&mut names, &f.name),
+                origin: Some(StateOrigin { hand: f.hand, name: f.name.clone(), start_ms: f.start_ms, end_ms: f.end_ms }),
+                origin_index: file_index(f),
+                primitive: Some(p),
+                steps: templates::steps_for(p, t, demo_ms),
+                from: StepsFrom::Template,
+                expected_ms,
+                deadline_ms,
+                needs_grip: p.needs_grip(),
+            });
+        }
+        robots.push(RobotPlan {
+            id: a.id.clone(),
+            robot_type: a.robot_type.clone(),
+            role: a.role,
+            hand: a.hand,
+            forward,
+            states: planned,
+        });
+    }
+    let mut mapping = Mapping { robots };
+    if let Some((file, origin)) = overrides {
+        apply_overrides(&mut mapping, file, origin, catalog)?;
+    }
+    Ok(mapping)
+}
+
+fn apply_overrides(m: &mut Mapping, file: &MappingFile, origin: &str, catalog: &Catalog) -> Result<(), MappingError> {
+    let invalid = |field: String, reason: String| MappingError::Invalid { path: origin.into(), field, reason };
+    for (k, o) in file.state.iter().enumerate() {
+        let ids: Vec<String> = m.robots.iter().map(|r| r.id.clone()).collect();
+        let Some(plan) = m.robots.iter_mut().find(|r| r.id == o.robot) else {
+            return Err(invalid(format!("state[{k}].robot"), format!("no robot {:?} in this allocation (robots: {})", o.robot, ids.join(", "))));
+        };
+        let t = type_of(catalog, &plan.robot_type);
+        let names: Vec<String> = plan.states.iter().map(|s| s.name.clone()).collect();
+        let Some(state) = plan.states.iter_mut().find(|s| s.name == o.name) else {
+            return Err(invalid(
+                format!("state[{k}].name"),
+                format!("{} has no state {:?} (its states: {})", o.robot, o.name, names.join(", ")),
+            ));
+        };
+        if o.step.is_empty() {
+            return Err(invalid(format!("state[{k}].step"), "a state needs at least one step".into()));
+        }
+        let mut steps = Vec::new();
+        for (j, s) in o.step.iter().enumerate() {
+            for (n, a) in s.actions.iter().enumerate() {
+                if !library::supports(t, a) {
+                    return Err(invalid(
+                        format!("state[{k}].step[{j}].actions[{n}]"),
+                        format!(
+                            "{} ({}) has no behavior {:?}; its library: {}",
+                            o.robot,
+                            t.name,
+                            a.name(),
+                            library::behaviors(t).join(", ")
+                        ),
+                    ));
+                }
+            }
+            if let Some(sensor) = library::sensor_of(&s.until)
+                && !library::sensors(t).contains(&sensor)
+            {
+                return Err(invalid(format!("state[{k}].step[{j}].until"), format!("{} ({}) has no {sensor:?} sensor", o.robot, t.name)));
+            }
+            steps.push(Step { priority: j as u8, actions: s.actions.clone(), until: s.until.clone(), timeout_ms: s.timeout_ms.unwrap_or(state.deadline_ms) });
+        }
+        state.steps = steps;
+        state.from = StepsFrom::MappingFile;
+    }
+    Ok(())
+}
+
+impl Mapping {
+    /// Resolves `robot/state` to indices.
+    pub fn resolve(&self, reference: &str) -> Result<(u16, u16), String> {
+        let (robot, state) = reference.split_once('/').ok_or_else(|| format!("{reference:?} is not of the form robot/state"))?;
+        let r = self.robots.iter().position(|p| p.id == robot).ok_or_else(|| format!("no robot {robot:?}"))?;
+        let s = self.robots[r].states.iter().position(|s| s.name == state).ok_or_else(|| {
+            let names: Vec<&str> = self.robots[r].states.iter().map(|s| s.name.as_str()).collect();
+            format!("{robot} has no state {state:?} (its states: {})", names.join(", "))
+        })?;
+        Ok((r as u16, s as u16))
+    }
+
+    /// Whether a primitive of this robot's states is a given one (for tests and docs).
+    pub fn primitives(&self, robot: &str) -> Vec<Option<Primitive>> {
+        self.robots.iter().find(|r| r.id == robot).map(|r| r.states.iter().map(|s| s.primitive).collect()).unwrap_or_default()
+    }
+}
