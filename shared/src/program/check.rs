@@ -184,3 +184,118 @@ pub fn done_places(net: &CoordinationNet) -> Vec<u32> {
         .map(|(i, _)| i as u32)
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::program::machine::{RobotState, StateMachine};
+    use crate::program::sync::{Sync, build_net};
+
+    fn machines(lens: &[usize]) -> Vec<StateMachine> {
+        lens.iter()
+            .enumerate()
+            .map(|(r, &n)| {
+                let states = (0..n)
+                    .map(|i| RobotState {
+                        name: format!("s{i}"),
+                        origin: None,
+                        steps: vec![],
+                        expected_ms: 1000,
+                        deadline_ms: 5000,
+                        needs_grip: false,
+                    })
+                    .collect();
+                StateMachine::linear(format!("robot-{r}"), states)
+            })
+            .collect()
+    }
+
+    /// A small deterministic generator, to keep `shared` free of rand.
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self, n: u64) -> u64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (self.0 >> 33) % n
+        }
+    }
+
+    /// Random synchronisation consistent with a timeline: state i of robot r runs
+    /// over [t, t+1) with t drawn increasing, so every derived wait points forward.
+    fn random_syncs(rng: &mut Lcg, lens: &[usize]) -> Vec<Sync> {
+        let mut times: Vec<Vec<u64>> = Vec::new();
+        for &n in lens {
+            let mut t = rng.next(3);
+            let mut v = Vec::new();
+            for _ in 0..n {
+                v.push(t);
+                t += 1 + rng.next(3);
+            }
+            times.push(v);
+        }
+        let mut syncs = Vec::new();
+        for b in 0..lens.len() {
+            for j in 0..lens[b] {
+                for a in 0..lens.len() {
+                    if a == b {
+                        continue;
+                    }
+                    for i in 0..lens[a] {
+                        if times[a][i] + 1 <= times[b][j] && rng.next(4) == 0 {
+                            syncs.push(Sync::AfterFinish { before: (a as u16, i as u16), after: (b as u16, j as u16) });
+                        }
+                        if times[a][i] == times[b][j] && a < b && rng.next(3) == 0 {
+                            syncs.push(Sync::Together { states: vec![(a as u16, i as u16), (b as u16, j as u16)] });
+                        }
+                    }
+                }
+            }
+        }
+        syncs
+    }
+
+    #[test]
+    fn exhaustive_and_persistent_checks_agree_on_random_nets() {
+        let mut rng = Lcg(7);
+        for _ in 0..300 {
+            let lens: Vec<usize> = (0..2 + rng.next(3)).map(|_| 1 + rng.next(4) as usize).collect();
+            let mut syncs = random_syncs(&mut rng, &lens);
+            // One in four: add a wait that points backwards in time, often a cycle.
+            if rng.next(4) == 0 && lens.len() >= 2 {
+                syncs.push(Sync::AfterFinish { before: (1, (lens[1] - 1) as u16), after: (0, 0) });
+                syncs.push(Sync::AfterFinish { before: (0, (lens[0] - 1) as u16), after: (1, 0) });
+            }
+            let Ok(net) = build_net(&machines(&lens), &syncs) else { continue };
+            assert!(net.conflict_free(), "compiled nets are conflict-free");
+            let full = exhaustive(&net).map(|m| m.is_some());
+            let quick = persistent(&net).map(|_| true);
+            assert_eq!(full.is_ok(), quick.is_ok(), "disagree on {syncs:?}: {full:?} vs {quick:?}");
+        }
+    }
+
+    #[test]
+    fn a_cycle_is_a_deadlock_naming_both_waits() {
+        let m = machines(&[2, 2]);
+        let syncs = vec![
+            Sync::AfterFinish { before: (1, 1), after: (0, 1) },
+            Sync::AfterFinish { before: (0, 1), after: (1, 1) },
+        ];
+        let net = build_net(&m, &syncs).expect("builds");
+        let e = check(&net).unwrap_err().to_string();
+        assert!(e.contains("robot-0 \"s1\"") && e.contains("robot-1 \"s1\"") && e.contains("waits for"), "{e}");
+        assert!(persistent(&net).is_err());
+    }
+
+    #[test]
+    fn joint_start_fires_only_when_both_are_ready() {
+        let m = machines(&[2, 1]);
+        let net = build_net(&m, &[Sync::Together { states: vec![(0, 1), (1, 0)] }]).expect("builds");
+        let mut mk = net.initial_marking();
+        let start = net.start_of(1, 0).expect("joint start");
+        assert!(!net.enabled(&mk, start), "robot-0 has not finished s0 yet");
+        let s0 = net.start_of(0, 0).expect("start");
+        net.fire(&mut mk, s0);
+        net.fire(&mut mk, net.finish_of(0, 0).expect("finish"));
+        assert!(net.enabled(&mk, start));
+        assert!(matches!(check(&net), Ok(Method::Exhaustive { .. })));
+    }
+}
