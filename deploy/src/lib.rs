@@ -3,3 +3,5 @@
 //! master and one agent per robot.
 
 pub mod cli;
+pub mod inproc;
+pub mod paper;

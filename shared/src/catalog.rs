@@ -50,7 +50,7 @@ impl RobotType {
     /// Lift travel in metres, with the default applied.
     pub fn lift_travel_m(&self) -> f64 {
         self.lift_travel_m
-            .unwrap_or(if self.dof >= 3 { 0.35 } else { 0.0 })
+            .unwrap_or(if self.dof >= 3 { 0.45 } else { 0.0 })
     }
 
     /// Top base speed in m/s, with the default applied.

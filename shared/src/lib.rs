@@ -10,6 +10,7 @@ pub mod catalog;
 pub mod codec;
 pub mod fsutil;
 pub mod hand;
+pub mod keys;
 pub mod math;
 pub mod paper;
 pub mod program;

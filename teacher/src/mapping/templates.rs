@@ -7,7 +7,8 @@
 //! | touch | move forward creeping (until contact — at once when already touching) |
 //! | grasp | close the jaws with the tool's full force (until the jaw force reaches 90 % of it) |
 //! | hold | hold (for the demonstrated time, scaled) |
-//! | lift / flip | lift up, the base following the object's pull when the hand also moved horizontally or the object turns (until the lift has risen by the demonstrated height) |
+//! | lift | lift up (until it has risen by the demonstrated height); when the hand also moved along the robot's axis, the base drives that way in proportion and follows the object's pull |
+//! | flip | lift up, the base following the object's pull (until it has risen by the demonstrated height), then creep forward until the object pulls the tool forward (it tipped past its balance point) |
 //! | lower | lift down (until it has fallen by the demonstrated height) |
 //! | move | move forward or backward (until the base has travelled the demonstrated distance) |
 //! | release | open the jaws (until reached) |
@@ -17,7 +18,7 @@
 //! safely. Every step times out at the state's deadline.
 
 use manyhands_shared::catalog::RobotType;
-use manyhands_shared::program::{Action, LiftTarget, Sensor, Step, StopEvent};
+use manyhands_shared::program::{Action, Cmp, LiftTarget, Sensor, Step, StopEvent};
 
 use super::primitive::Primitive;
 
@@ -31,6 +32,11 @@ pub const CREEP_MPS: f32 = 0.04;
 pub const LIFT_MPS: (f64, f64) = (0.02, 0.08);
 /// Slowest and fastest base speeds while carrying, m/s.
 pub const CARRY_MPS: (f64, f64) = (0.03, 0.15);
+
+/// After raising the edge, a flip creeps forward, pushing the object past its
+/// balance point (a person's hand gives it that last push), until the object pulls
+/// the tool forward by this much: it is falling over, away from the robot. Newtons.
+pub const TIPPED_LOAD_N: f32 = 3.0;
 
 /// Expected duration and deadline of a state, ms of robot time.
 pub fn timing(demo_ms: f64) -> (u32, u32) {
@@ -68,18 +74,31 @@ pub fn steps_for(p: Primitive, t: &RobotType, demo_ms: f64) -> Vec<Step> {
             deadline,
         )],
         Primitive::Hold => vec![step(0, vec![Action::Hold], StopEvent::Timeout { ms: expected }, deadline.max(expected + 1000))],
-        Primitive::Lift { dz, forward } => vec![step(
-            0,
-            vec![Action::Lift { speed_mps: speed(dz, LIFT_MPS), comply: forward.abs() >= 0.04 }],
-            StopEvent::Changed { sensor: Sensor::LiftHeight, by: dz.min(t.lift_travel_m()) as f32 },
-            deadline,
-        )],
-        Primitive::Flip { dz, .. } => vec![step(
-            0,
-            vec![Action::Lift { speed_mps: speed(dz, LIFT_MPS), comply: true }],
-            StopEvent::Changed { sensor: Sensor::LiftHeight, by: dz.min(t.lift_travel_m()) as f32 },
-            deadline,
-        )],
+        Primitive::Lift { dz, forward } => {
+            let lift = speed(dz, LIFT_MPS);
+            let mut actions = Vec::new();
+            if forward.abs() >= 0.04 {
+                // The hand also moved along the robot's axis: drive that way in
+                // proportion, and follow the object's pull on top of it.
+                actions.push(Action::Drive { speed_mps: (forward / dz.max(1e-3)) as f32 * lift });
+            }
+            actions.push(Action::Lift { speed_mps: lift, comply: forward.abs() >= 0.04 });
+            vec![step(0, actions, StopEvent::Changed { sensor: Sensor::LiftHeight, by: dz.min(t.lift_travel_m()) as f32 }, deadline)]
+        }
+        Primitive::Flip { dz, .. } => vec![
+            step(
+                0,
+                vec![Action::Lift { speed_mps: speed(dz, LIFT_MPS), comply: true }],
+                StopEvent::Changed { sensor: Sensor::LiftHeight, by: dz.min(t.lift_travel_m()) as f32 },
+                deadline,
+            ),
+            step(
+                1,
+                vec![Action::Drive { speed_mps: CREEP_MPS }],
+                StopEvent::Value { sensor: Sensor::Load, cmp: Cmp::AtLeast, value: TIPPED_LOAD_N },
+                deadline,
+            ),
+        ],
         Primitive::Lower { dz } => vec![step(
             0,
             vec![Action::Lift { speed_mps: -speed(dz, LIFT_MPS), comply: false }],

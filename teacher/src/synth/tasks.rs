@@ -154,7 +154,7 @@ fn chair_left() -> HandScript {
 pub fn script(task: PaperTask) -> TaskScript {
     match task {
         PaperTask::Task1 => TaskScript {
-            right: flip(28.0, 31.0, 0.30, 0.30, 8.7, 11.0),
+            right: flip(28.0, 31.0, 0.30, 0.32, 8.7, 11.0),
             left: idle_hand(11.0),
             idle_marks: vec![],
             flipped: true,
@@ -162,7 +162,7 @@ pub fn script(task: PaperTask) -> TaskScript {
         },
         PaperTask::Task2 => TaskScript {
             // The scale slides forward as it is flipped: more forward travel than lift.
-            right: flip(32.0, 34.0, 0.45, 0.28, 9.2, 12.0),
+            right: flip(32.0, 34.0, 0.45, 0.34, 9.2, 12.0),
             left: idle_hand(12.0),
             idle_marks: vec![],
             flipped: true,

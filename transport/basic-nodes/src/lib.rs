@@ -1,1 +1,24 @@
-//! placeholder
+//! A robot's basic nodes — its sensors and motor controllers (the paper's Fig. 9) —
+//! over iceoryx2 shared memory.
+//!
+//! [`payload`] is the contract: one `#[repr(C)]` type per node. [`RobotNodes`] is the
+//! robot's side (the simulated world opens it; a real robot's driver would too) and
+//! [`ControllerNodes`] the controller's side (the robot agent). Each tick the robot
+//! publishes every sensor and notifies `tick`; the controller answers with every
+//! motor command and notifies `answer`. Service names come from
+//! `manyhands_shared::keys`; every run has its own iceoryx2 prefix ([`config`]).
+
+pub mod config;
+pub mod error;
+pub mod payload;
+mod robot_side;
+pub mod services;
+pub mod wake;
+mod world_side;
+
+pub use error::PortError;
+pub use robot_side::ControllerNodes;
+pub use world_side::{Received, RobotNodes};
+
+/// Re-exported so users of the ports need not depend on iceoryx2 directly.
+pub use iceoryx2;

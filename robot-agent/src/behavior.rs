@@ -1,0 +1,239 @@
+//! Executing one state: its steps in priority order, each step's behaviors turned into
+//! motor commands on every sensor tick until its stop event fires (the paper's Fig. 8).
+//!
+//! Pure logic over the basic nodes' payloads: no transport, no clock but the ticks'
+//! stamps, so it runs the same under a simulated world, a real robot and a unit test.
+//!
+//! Commands for actuators a step does not mention: base stopped, lift and gripper
+//! kept. A `lift` with `comply` also drives the base to follow the tool's forward load
+//! (admittance, added to any `drive` of the same step): the object's pull moves the
+//! robot, as a flip's arc requires.
+
+use manyhands_basic_nodes::payload::{
+    BaseCommand, CommandFrame, GripperCommand, LiftCommand, SensorFrame, Stamp, gripper_mode, lift_mode,
+};
+use manyhands_shared::program::{Action, Cmp, LiftTarget, RobotState, Sensor, StopEvent};
+
+/// Base speed per newton of forward load while complying, (m/s)/N.
+pub const ADMITTANCE_MPS_PER_N: f32 = 0.04;
+/// Loads below this are ignored while complying, newtons (sensor noise).
+pub const ADMITTANCE_DEADBAND_N: f32 = 0.4;
+/// Fastest complying base speed, m/s.
+pub const ADMITTANCE_MAX_MPS: f32 = 0.2;
+/// How close a positioning action must come to count as reached.
+pub const REACH_TOLERANCE_M: f32 = 0.003;
+
+/// What the robot's site provides that a program cannot know.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Site {
+    /// Lift height of this robot's grasp feature, metres.
+    pub grasp_height_m: f32,
+    /// Whether the robot has a lift axis.
+    pub has_lift: bool,
+    /// Travel of the lift, metres: a rise cannot go beyond it.
+    pub lift_travel_m: f32,
+}
+
+/// Sensor values at the start of a step, for `Changed` events.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Baseline {
+    /// Lift height, m.
+    pub lift_m: f32,
+    /// Odometry distance, m.
+    pub travelled_m: f64,
+    /// Jaw force, N.
+    pub force_n: f32,
+    /// Jaw opening, m.
+    pub opening_m: f32,
+    /// Range, m.
+    pub distance_m: f32,
+    /// Forward load, N.
+    pub load_n: f32,
+    /// Time, ns.
+    pub time_ns: u64,
+}
+
+impl Baseline {
+    /// The baseline of a frame.
+    pub fn of(f: &SensorFrame) -> Baseline {
+        Baseline {
+            lift_m: f.lift.height_m,
+            travelled_m: f.odometry.travelled_m,
+            force_n: f.jaw_force.force_n,
+            opening_m: f.opening.opening_m,
+            distance_m: f.range.distance_m,
+            load_n: f.load.forward_n,
+            time_ns: f.stamp().time_ns,
+        }
+    }
+
+    fn value(&self, s: Sensor) -> f64 {
+        match s {
+            Sensor::JawForce => self.force_n as f64,
+            Sensor::JawOpening => self.opening_m as f64,
+            Sensor::LiftHeight => self.lift_m as f64,
+            Sensor::Travelled => self.travelled_m,
+            Sensor::Distance => self.distance_m as f64,
+            Sensor::Load => self.load_n as f64,
+        }
+    }
+}
+
+/// What a tick of execution concluded.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Progress {
+    /// The current step goes on.
+    Running,
+    /// A step's event fired (its index); the next step begins on the next tick.
+    StepDone(usize),
+    /// The last step's event fired: the state is complete.
+    StateDone,
+    /// A step passed its timeout.
+    TimedOut {
+        /// The step.
+        step: usize,
+        /// Its event, for the report.
+        event: String,
+    },
+}
+
+/// Runs one state.
+#[derive(Debug, Clone)]
+pub struct StateRun {
+    state: RobotState,
+    site: Site,
+    step: usize,
+    baseline: Option<Baseline>,
+    done: bool,
+}
+
+fn sensor(f: &SensorFrame, s: Sensor) -> f64 {
+    Baseline::of(f).value(s)
+}
+
+impl StateRun {
+    /// Starts `state` at its first step.
+    pub fn new(state: RobotState, site: Site) -> StateRun {
+        StateRun { state, site, step: 0, baseline: None, done: false }
+    }
+
+    /// Resumes `state` at `step` with a known baseline (after a restart).
+    pub fn resume(state: RobotState, site: Site, step: usize, baseline: Option<Baseline>) -> StateRun {
+        let n = state.steps.len();
+        StateRun { state, site, step: step.min(n), baseline, done: step >= n }
+    }
+
+    /// The state.
+    pub fn state(&self) -> &RobotState {
+        &self.state
+    }
+
+    /// The current step's index.
+    pub fn step(&self) -> usize {
+        self.step
+    }
+
+    /// The baseline of the current step, once it has begun.
+    pub fn baseline(&self) -> Option<Baseline> {
+        self.baseline
+    }
+
+    fn lift_target(&self, t: &LiftTarget) -> f32 {
+        match t {
+            LiftTarget::Metres { m } => *m,
+            LiftTarget::GraspSite => self.site.grasp_height_m,
+        }
+    }
+
+    fn reached(&self, f: &SensorFrame, actions: &[Action]) -> bool {
+        actions.iter().all(|a| match a {
+            Action::OpenGripper { opening_m } => f.opening.opening_m >= opening_m - REACH_TOLERANCE_M,
+            Action::LiftTo { target } => !self.site.has_lift || (f.lift.height_m - self.lift_target(target)).abs() <= REACH_TOLERANCE_M,
+            _ => true,
+        })
+    }
+
+    fn fired(&self, f: &SensorFrame, until: &StopEvent, actions: &[Action], base: &Baseline) -> bool {
+        match until {
+            StopEvent::Contact => f.contact.touching == 1,
+            StopEvent::Value { sensor: s, cmp, value } => match cmp {
+                Cmp::AtLeast => sensor(f, *s) >= *value as f64,
+                Cmp::AtMost => sensor(f, *s) <= *value as f64,
+            },
+            StopEvent::Changed { sensor: s, by } => {
+                let d = sensor(f, *s) - base.value(*s);
+                // A rise that would pass the top of the lift ends at the top.
+                let at_top = *s == Sensor::LiftHeight && *by > 0.0 && f.lift.height_m >= self.site.lift_travel_m - 0.01;
+                at_top || if *by >= 0.0 { d >= *by as f64 - 1e-4 } else { d <= *by as f64 + 1e-4 }
+            }
+            StopEvent::ForceAbove { newtons } => f.jaw_force.force_n >= *newtons,
+            StopEvent::ForceBelow { newtons } => f.jaw_force.force_n <= *newtons,
+            StopEvent::Distance { metres } => f.range.distance_m <= *metres,
+            StopEvent::Reached => self.reached(f, actions),
+            StopEvent::Timeout { ms } => f.stamp().time_ns.saturating_sub(base.time_ns) >= *ms as u64 * 1_000_000,
+        }
+    }
+
+    /// The commands that keep everything where it is.
+    pub fn hold(stamp: Stamp) -> CommandFrame {
+        CommandFrame {
+            base: BaseCommand { stamp, v_mps: 0.0, w_radps: 0.0 },
+            lift: LiftCommand { stamp, mode: lift_mode::HOLD, value: 0.0 },
+            gripper: GripperCommand { stamp, mode: gripper_mode::HOLD, value: 0.0 },
+        }
+    }
+
+    fn commands(&self, f: &SensorFrame, actions: &[Action]) -> CommandFrame {
+        let stamp = f.stamp();
+        let mut c = StateRun::hold(stamp);
+        for a in actions {
+            match a {
+                Action::OpenGripper { opening_m } => c.gripper = GripperCommand { stamp, mode: gripper_mode::OPEN, value: *opening_m },
+                Action::CloseGripper { force_n } => c.gripper = GripperCommand { stamp, mode: gripper_mode::CLOSE, value: *force_n },
+                Action::LiftTo { target } => {
+                    c.lift = LiftCommand { stamp, mode: lift_mode::POSITION, value: self.lift_target(target) };
+                }
+                Action::Lift { speed_mps, comply } => {
+                    c.lift = LiftCommand { stamp, mode: lift_mode::VELOCITY, value: *speed_mps };
+                    if *comply {
+                        let load = f.load.forward_n;
+                        let beyond = if load.abs() <= ADMITTANCE_DEADBAND_N { 0.0 } else { load - ADMITTANCE_DEADBAND_N * load.signum() };
+                        c.base.v_mps += (beyond * ADMITTANCE_MPS_PER_N).clamp(-ADMITTANCE_MAX_MPS, ADMITTANCE_MAX_MPS);
+                    }
+                }
+                Action::Drive { speed_mps } => c.base.v_mps = *speed_mps,
+                Action::Turn { rate_radps } => c.base.w_radps = *rate_radps,
+                Action::Push { force_n, speed_mps } => {
+                    c.base.v_mps = if -f.load.forward_n < *force_n { *speed_mps } else { 0.0 };
+                }
+                Action::Hold | Action::Support | Action::Wait => {}
+            }
+        }
+        c
+    }
+
+    /// One tick: the commands to send and what happened.
+    pub fn tick(&mut self, f: &SensorFrame) -> (CommandFrame, Progress) {
+        let stamp = f.stamp();
+        if self.done || self.step >= self.state.steps.len() {
+            self.done = true;
+            return (StateRun::hold(stamp), Progress::StateDone);
+        }
+        let base = *self.baseline.get_or_insert_with(|| Baseline::of(f));
+        let step = self.state.steps[self.step].clone();
+        if self.fired(f, &step.until, &step.actions, &base) {
+            let idx = self.step;
+            self.step += 1;
+            self.baseline = None;
+            if self.step >= self.state.steps.len() {
+                self.done = true;
+                return (StateRun::hold(stamp), Progress::StateDone);
+            }
+            return (StateRun::hold(stamp), Progress::StepDone(idx));
+        }
+        if stamp.time_ns.saturating_sub(base.time_ns) > step.timeout_ms as u64 * 1_000_000 {
+            return (StateRun::hold(stamp), Progress::TimedOut { step: self.step, event: format!("{:?}", step.until) });
+        }
+        (self.commands(f, &step.actions), Progress::Running)
+    }
+}

@@ -1,0 +1,208 @@
+//! Every zenoh key expression and iceoryx2 service name of manyhands, in one place.
+//! Nothing else formats a key or a service name.
+//!
+//! zenoh (the fleet bus), per fleet `F` (the run id):
+//!
+//! | key | direction | what |
+//! |---|---|---|
+//! | `mh/F/program` | teacher → master | a published `.fleet` program |
+//! | `mh/F/program/get` | agent → master (query) | fetch the program and its hash |
+//! | `mh/F/decision` | master → agents | each decision: authorizations, holds, resumes |
+//! | `mh/F/report/R` | agent `R` → master | state started/completed, stop events, faults |
+//! | `mh/F/heartbeat/R` | agent `R` → master | liveness beside the liveliness token |
+//! | `mh/F/status` | any → master (query) | the fleet's state as JSON |
+//! | `mh/F/alive/master` | master (liveliness) | the master is up |
+//! | `mh/F/alive/robot/R/T` | agent (liveliness) | robot `R` of type `T` is up |
+//!
+//! iceoryx2 (a robot's basic nodes), inside one host, under a per-run prefix set in
+//! the iceoryx2 configuration: `robot/R/<node>` for each sensor and motor node, and
+//! `robot/R/tick`, `robot/R/answer`, `robot/R/wake` for the events.
+
+/// The fleet's zenoh keys.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FleetKeys {
+    fleet: String,
+}
+
+impl FleetKeys {
+    /// Keys of fleet `fleet` (a run id: letters, digits, `-`, `_`).
+    pub fn new(fleet: &str) -> FleetKeys {
+        FleetKeys { fleet: fleet.to_string() }
+    }
+    /// The fleet id.
+    pub fn fleet(&self) -> &str {
+        &self.fleet
+    }
+    /// Where the teacher publishes a program.
+    pub fn program(&self) -> String {
+        format!("mh/{}/program", self.fleet)
+    }
+    /// Where agents fetch the program.
+    pub fn program_get(&self) -> String {
+        format!("mh/{}/program/get", self.fleet)
+    }
+    /// The master's decisions.
+    pub fn decision(&self) -> String {
+        format!("mh/{}/decision", self.fleet)
+    }
+    /// Reports of robot `robot`.
+    pub fn report(&self, robot: &str) -> String {
+        format!("mh/{}/report/{robot}", self.fleet)
+    }
+    /// Reports of every robot.
+    pub fn reports(&self) -> String {
+        format!("mh/{}/report/*", self.fleet)
+    }
+    /// Heartbeats of robot `robot`.
+    pub fn heartbeat(&self, robot: &str) -> String {
+        format!("mh/{}/heartbeat/{robot}", self.fleet)
+    }
+    /// Heartbeats of every robot.
+    pub fn heartbeats(&self) -> String {
+        format!("mh/{}/heartbeat/*", self.fleet)
+    }
+    /// The status queryable.
+    pub fn status(&self) -> String {
+        format!("mh/{}/status", self.fleet)
+    }
+    /// The master's liveliness token.
+    pub fn master_alive(&self) -> String {
+        format!("mh/{}/alive/master", self.fleet)
+    }
+    /// Robot `robot` of type `robot_type`'s liveliness token.
+    pub fn robot_alive(&self, robot: &str, robot_type: &str) -> String {
+        format!("mh/{}/alive/robot/{robot}/{robot_type}", self.fleet)
+    }
+    /// Every robot's liveliness token.
+    pub fn robots_alive(&self) -> String {
+        format!("mh/{}/alive/robot/*/*", self.fleet)
+    }
+    /// Splits a robot liveliness key into `(robot, type)`.
+    pub fn parse_robot_alive(&self, key: &str) -> Option<(String, String)> {
+        let rest = key.strip_prefix(&format!("mh/{}/alive/robot/", self.fleet))?;
+        let (robot, t) = rest.split_once('/')?;
+        (!robot.is_empty() && !t.is_empty() && !t.contains('/')).then(|| (robot.to_string(), t.to_string()))
+    }
+    /// The robot id at the end of a report or heartbeat key.
+    pub fn robot_of(&self, key: &str) -> Option<String> {
+        let last = key.rsplit('/').next()?;
+        (key.starts_with(&format!("mh/{}/", self.fleet)) && !last.is_empty()).then(|| last.to_string())
+    }
+}
+
+/// A robot's basic nodes: its sensors and motor controllers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum BasicNode {
+    /// Jaw force sensor.
+    JawForce,
+    /// Jaw contact sensor.
+    Contact,
+    /// Gripper opening sensor.
+    Opening,
+    /// Lift height sensor.
+    LiftHeight,
+    /// Pose and odometry.
+    Odometry,
+    /// Inertial measurement unit.
+    Imu,
+    /// Forward distance ray.
+    Range,
+    /// Tool load (force on the gripper carriage).
+    Load,
+    /// Hardware status (held motors, rejected commands).
+    Status,
+    /// Base velocity motor controller.
+    BaseMotor,
+    /// Lift motor controller.
+    LiftMotor,
+    /// Gripper motor controller.
+    GripperMotor,
+    /// The controller's per-tick answer.
+    Answer,
+}
+
+impl BasicNode {
+    /// Every sensor node.
+    pub const SENSORS: [BasicNode; 9] = [
+        BasicNode::JawForce,
+        BasicNode::Contact,
+        BasicNode::Opening,
+        BasicNode::LiftHeight,
+        BasicNode::Odometry,
+        BasicNode::Imu,
+        BasicNode::Range,
+        BasicNode::Load,
+        BasicNode::Status,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            BasicNode::JawForce => "sensor/jaw_force",
+            BasicNode::Contact => "sensor/contact",
+            BasicNode::Opening => "sensor/opening",
+            BasicNode::LiftHeight => "sensor/lift_height",
+            BasicNode::Odometry => "sensor/odometry",
+            BasicNode::Imu => "sensor/imu",
+            BasicNode::Range => "sensor/range",
+            BasicNode::Load => "sensor/load",
+            BasicNode::Status => "sensor/status",
+            BasicNode::BaseMotor => "motor/base",
+            BasicNode::LiftMotor => "motor/lift",
+            BasicNode::GripperMotor => "motor/gripper",
+            BasicNode::Answer => "control/answer",
+        }
+    }
+}
+
+/// iceoryx2 service name of a basic node of robot `robot`.
+pub fn basic_node_service(robot: &str, node: BasicNode) -> String {
+    format!("robot/{robot}/{}", node.name())
+}
+
+/// iceoryx2 event service the world notifies when a robot's sensors of a tick are out.
+pub fn tick_event(robot: &str) -> String {
+    format!("robot/{robot}/tick")
+}
+
+/// iceoryx2 event service a robot's controller notifies when it has answered a tick.
+pub fn answer_event(robot: &str) -> String {
+    format!("robot/{robot}/answer")
+}
+
+/// iceoryx2 event service inside an agent process: wakes its control loop when a
+/// message from the master arrives.
+pub fn wake_event(robot: &str) -> String {
+    format!("robot/{robot}/wake")
+}
+
+/// iceoryx2 node name of a robot's agent.
+pub fn agent_node(robot: &str) -> String {
+    format!("agent-{robot}")
+}
+
+/// iceoryx2 node name of the world.
+pub const WORLD_NODE: &str = "world";
+
+/// The iceoryx2 prefix of run `run` (short: it is part of socket paths of ≤ 108 bytes).
+pub fn iceoryx2_prefix(run: &str) -> String {
+    format!("mh{run}_")
+}
+
+/// The iceoryx2 root directory of run `run`.
+pub fn iceoryx2_root(run: &str) -> String {
+    format!("/tmp/mh-iox2-{run}/")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn robot_liveliness_keys_round_trip() {
+        let k = FleetKeys::new("run7");
+        let key = k.robot_alive("lift-1", "lift");
+        assert_eq!(k.parse_robot_alive(&key), Some(("lift-1".into(), "lift".into())));
+        assert_eq!(k.parse_robot_alive("mh/other/alive/robot/lift-1/lift"), None);
+        assert_eq!(k.robot_of(&k.report("parallel-1")), Some("parallel-1".into()));
+    }
+}

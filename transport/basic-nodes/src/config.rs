@@ -1,0 +1,110 @@
+//! The iceoryx2 configuration of a run, and cleaning up after one.
+//!
+//! Every run (and every test) has its own prefix and root directory, so concurrent
+//! runs never share a service and leftovers of a crashed run never confuse the next.
+
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+
+use manyhands_shared::keys::{iceoryx2_prefix, iceoryx2_root};
+
+use crate::error::PortError;
+
+/// Silences iceoryx2's own console logging below errors; call once per process.
+pub fn quiet_logs() {
+    set_log_level(LogLevel::Error);
+}
+
+/// The iceoryx2 configuration of run `run`.
+pub fn run_config(run: &str) -> Result<Config, PortError> {
+    let mut cfg = Config::default();
+    let prefix = iceoryx2_prefix(run);
+    cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| PortError::Config(format!("prefix {prefix:?}: {e:?}")))?;
+    let root = iceoryx2_root(run);
+    let path = Path::new(root.as_bytes()).map_err(|e| PortError::Config(format!("root {root:?}: {e:?}")))?;
+    cfg.global.set_root_path(&path);
+    Ok(cfg)
+}
+
+/// Creates this process's iceoryx2 node for run `run`, named `name`.
+pub fn node(run: &str, name: &str) -> Result<Node<ipc::Service>, PortError> {
+    let cfg = run_config(run)?;
+    let node_name = NodeName::new(name).map_err(|e| PortError::Config(format!("node name {name:?}: {e:?}")))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| PortError::Open { what: format!("node {name}"), reason: format!("{e:?}") })
+}
+
+/// Names of the nodes of run `run` whose processes died; their stale resources are
+/// removed on the way, so the survivors' services keep working.
+pub fn reap_dead_nodes(run: &str) -> Result<Vec<String>, PortError> {
+    let cfg = run_config(run)?;
+    let mut dead = Vec::new();
+    Node::<ipc::Service>::list(&cfg, |state| {
+        if let NodeState::Dead(view) = state {
+            let name = view.details().as_ref().map(|d| d.name().as_str().to_string()).unwrap_or_default();
+            let _ = view.try_remove_stale_resources();
+            dead.push(name);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| PortError::Open { what: "node list".into(), reason: format!("{e:?}") })?;
+    Ok(dead)
+}
+
+/// Names of the live nodes of run `run`.
+pub fn live_nodes(run: &str) -> Result<Vec<String>, PortError> {
+    let cfg = run_config(run)?;
+    let mut alive = Vec::new();
+    Node::<ipc::Service>::list(&cfg, |state| {
+        if let NodeState::Alive(view) = &state
+            && let Some(d) = view.details().as_ref()
+        {
+            alive.push(d.name().as_str().to_string());
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| PortError::Open { what: "node list".into(), reason: format!("{e:?}") })?;
+    Ok(alive)
+}
+
+/// Removes everything run `run` left in `/dev/shm` and its root directory. Call it
+/// after every process of the run has exited.
+pub fn remove_run(run: &str) -> std::io::Result<usize> {
+    let prefix = iceoryx2_prefix(run);
+    let mut removed = 0;
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&prefix) && std::fs::remove_file(e.path()).is_ok() {
+                removed += 1;
+            }
+        }
+    }
+    match std::fs::remove_dir_all(iceoryx2_root(run)) {
+        Ok(()) => removed += 1,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(e),
+    }
+    Ok(removed)
+}
+
+/// What run `run` has left in `/dev/shm` and on disk (empty when clean).
+pub fn leftovers(run: &str) -> Vec<String> {
+    let prefix = iceoryx2_prefix(run);
+    let mut out: Vec<String> = std::fs::read_dir("/dev/shm")
+        .map(|it| {
+            it.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .map(|n| format!("/dev/shm/{n}"))
+                .collect()
+        })
+        .unwrap_or_default();
+    if std::path::Path::new(&iceoryx2_root(run)).exists() {
+        out.push(iceoryx2_root(run));
+    }
+    out
+}

@@ -1,0 +1,291 @@
+//! The basic nodes' payloads: the contract between a robot (simulated or real) and
+//! its controller. Every type is `#[repr(C)]`, `ZeroCopySend`, carries an explicit
+//! `type_name` with a version, and is stamped with the tick and the simulated time.
+//!
+//! Layout invariants: only fixed-size numbers and arrays; booleans are `u8` (0/1) so
+//! any reader can check them; no padding-sensitive comparisons are made on bytes.
+
+use iceoryx2::prelude::*;
+
+/// When a sample was taken or which tick a command answers.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::Stamp/v1")]
+#[repr(C)]
+pub struct Stamp {
+    /// The world's tick number.
+    pub tick: u64,
+    /// Simulated (or robot) time of the tick, nanoseconds since the run started.
+    pub time_ns: u64,
+}
+
+/// Jaw force sensor.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::JawForce/v1")]
+#[repr(C)]
+pub struct JawForce {
+    /// When.
+    pub stamp: Stamp,
+    /// Squeezing force of the jaws, newtons.
+    pub force_n: f32,
+}
+
+/// Jaw contact sensor.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::Contact/v1")]
+#[repr(C)]
+pub struct Contact {
+    /// When.
+    pub stamp: Stamp,
+    /// 1 when something other than the floor is between the jaws.
+    pub touching: u8,
+    /// 1 when the jaws hold an object (closed on it and squeezing).
+    pub gripping: u8,
+}
+
+/// Gripper opening sensor.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::Opening/v1")]
+#[repr(C)]
+pub struct Opening {
+    /// When.
+    pub stamp: Stamp,
+    /// Distance between the jaws, metres.
+    pub opening_m: f32,
+}
+
+/// Lift height sensor.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::LiftHeight/v1")]
+#[repr(C)]
+pub struct LiftHeight {
+    /// When.
+    pub stamp: Stamp,
+    /// Height of the carriage above its lowest position, metres.
+    pub height_m: f32,
+}
+
+/// Pose and odometry of the base.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::Odometry/v1")]
+#[repr(C)]
+pub struct Odometry {
+    /// When.
+    pub stamp: Stamp,
+    /// Position in the world, metres.
+    pub x_m: f64,
+    /// Position in the world, metres.
+    pub y_m: f64,
+    /// Heading, radians, counter-clockwise from world x.
+    pub yaw_rad: f64,
+    /// Forward speed, m/s.
+    pub v_mps: f32,
+    /// Yaw rate, rad/s.
+    pub w_radps: f32,
+    /// Distance travelled since the start, metres (wheel odometry, unsigned).
+    pub travelled_m: f64,
+}
+
+/// Inertial measurement unit on the base.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::Imu/v1")]
+#[repr(C)]
+pub struct Imu {
+    /// When.
+    pub stamp: Stamp,
+    /// Linear acceleration in the base frame, gravity removed, m/s².
+    pub accel_mps2: [f32; 3],
+    /// Angular rate in the base frame, rad/s.
+    pub gyro_radps: [f32; 3],
+}
+
+/// Forward distance ray, from the tool.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::Range/v1")]
+#[repr(C)]
+pub struct Range {
+    /// When.
+    pub stamp: Stamp,
+    /// Distance to the first thing ahead, metres; `max_m` when nothing is in range.
+    pub distance_m: f32,
+    /// The ray's range, metres.
+    pub max_m: f32,
+}
+
+/// Load on the tool: the force the held object (or an obstacle) exerts on the
+/// gripper carriage, in the base frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::Load/v1")]
+#[repr(C)]
+pub struct Load {
+    /// When.
+    pub stamp: Stamp,
+    /// Force along the base's forward axis, newtons (positive pulls the tool forward).
+    pub forward_n: f32,
+    /// Force along the lift axis carried by the lift motor, newtons (positive: load hangs).
+    pub vertical_n: f32,
+}
+
+/// Why a robot's motors are in safe hold.
+pub mod hold_reason {
+    /// Motors run on commands.
+    pub const NONE: u8 = 0;
+    /// No controller has answered yet.
+    pub const NO_CONTROLLER: u8 = 1;
+    /// The controller's process died.
+    pub const CONTROLLER_DEAD: u8 = 2;
+    /// The controller missed too many ticks.
+    pub const CONTROLLER_SILENT: u8 = 3;
+}
+
+/// Hardware status of the robot.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::Status/v1")]
+#[repr(C)]
+pub struct Status {
+    /// When.
+    pub stamp: Stamp,
+    /// 1 when the motors hold (base stopped, lift and gripper kept).
+    pub motors_held: u8,
+    /// Why, one of [`hold_reason`].
+    pub hold_reason: u8,
+    /// Commands refused or clamped so far (NaN, out of range).
+    pub rejected_commands: u32,
+}
+
+/// Base velocity command.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::BaseCommand/v1")]
+#[repr(C)]
+pub struct BaseCommand {
+    /// The tick this answers.
+    pub stamp: Stamp,
+    /// Forward speed, m/s.
+    pub v_mps: f32,
+    /// Yaw rate, rad/s.
+    pub w_radps: f32,
+}
+
+/// Lift command modes.
+pub mod lift_mode {
+    /// Keep the current height.
+    pub const HOLD: u8 = 0;
+    /// Move at `value` m/s.
+    pub const VELOCITY: u8 = 1;
+    /// Go to `value` metres.
+    pub const POSITION: u8 = 2;
+}
+
+/// Lift command.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::LiftCommand/v1")]
+#[repr(C)]
+pub struct LiftCommand {
+    /// The tick this answers.
+    pub stamp: Stamp,
+    /// One of [`lift_mode`].
+    pub mode: u8,
+    /// Speed (m/s) or height (m), by mode.
+    pub value: f32,
+}
+
+/// Gripper command modes.
+pub mod gripper_mode {
+    /// Keep the jaws as they are.
+    pub const HOLD: u8 = 0;
+    /// Open to `value` metres.
+    pub const OPEN: u8 = 1;
+    /// Close, squeezing with `value` newtons.
+    pub const CLOSE: u8 = 2;
+}
+
+/// Gripper command.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::GripperCommand/v1")]
+#[repr(C)]
+pub struct GripperCommand {
+    /// The tick this answers.
+    pub stamp: Stamp,
+    /// One of [`gripper_mode`].
+    pub mode: u8,
+    /// Opening (m) or force (N), by mode.
+    pub value: f32,
+}
+
+/// Flags of a controller's answer.
+pub mod answer_flags {
+    /// The controller has its program and may start.
+    pub const READY: u32 = 1;
+    /// The controller waits for the master's answer to a report.
+    pub const AWAITING: u32 = 2;
+    /// The controller is a spare, standing by.
+    pub const STANDBY: u32 = 4;
+}
+
+/// A controller's answer to one tick: its commands for the tick are out.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::Answer/v1")]
+#[repr(C)]
+pub struct Answer {
+    /// The tick answered.
+    pub stamp: Stamp,
+    /// Sequence number of the latest master decision the controller has seen.
+    pub decision_seq: u64,
+    /// [`answer_flags`].
+    pub flags: u32,
+    /// The controller's process id.
+    pub pid: u32,
+}
+
+/// Everything a robot's sensors report for one tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SensorFrame {
+    /// Jaw force.
+    pub jaw_force: JawForce,
+    /// Contact.
+    pub contact: Contact,
+    /// Opening.
+    pub opening: Opening,
+    /// Lift height.
+    pub lift: LiftHeight,
+    /// Odometry.
+    pub odometry: Odometry,
+    /// IMU.
+    pub imu: Imu,
+    /// Range.
+    pub range: Range,
+    /// Load.
+    pub load: Load,
+    /// Status.
+    pub status: Status,
+}
+
+impl SensorFrame {
+    /// The tick of the frame (every part carries the same stamp).
+    pub fn stamp(&self) -> Stamp {
+        self.status.stamp
+    }
+
+    /// Stamps every part.
+    pub fn set_stamp(&mut self, s: Stamp) {
+        self.jaw_force.stamp = s;
+        self.contact.stamp = s;
+        self.opening.stamp = s;
+        self.lift.stamp = s;
+        self.odometry.stamp = s;
+        self.imu.stamp = s;
+        self.range.stamp = s;
+        self.load.stamp = s;
+        self.status.stamp = s;
+    }
+}
+
+/// Everything a controller commands for one tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CommandFrame {
+    /// Base.
+    pub base: BaseCommand,
+    /// Lift.
+    pub lift: LiftCommand,
+    /// Gripper.
+    pub gripper: GripperCommand,
+}
