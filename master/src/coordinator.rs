@@ -93,6 +93,31 @@ impl Coordinator {
         }
     }
 
+    /// Fires transition `t` as the journal recorded it (a restarted master catching
+    /// up). Refuses a transition that is not enabled: the journal and the program
+    /// disagree.
+    pub fn replay(&mut self, t: u32) -> Result<(), CoordError> {
+        let net = &self.program.net;
+        if (t as usize) >= net.transitions.len() || !net.enabled(&self.marking, t as usize) {
+            return Err(CoordError::NotActive { robot: "journal".into(), state: format!("transition {t}") });
+        }
+        net.fire(&mut self.marking, t as usize);
+        self.fired.push(t);
+        Ok(())
+    }
+
+    /// The first state of `robot` not yet finished: active, or the one it is ready for.
+    pub fn current(&self, robot: u16) -> Option<u16> {
+        self.program.net.places.iter().enumerate().find_map(|(i, p)| match p.kind {
+            manyhands_shared::program::PlaceKind::Active { robot: r, state } | manyhands_shared::program::PlaceKind::Ready { robot: r, state }
+                if r == robot && self.marking.has(i as u32) =>
+            {
+                Some(state)
+            }
+            _ => None,
+        })
+    }
+
     /// Robot `robot` finished its state `state`.
     pub fn finish(&mut self, robot: u16, state: u16) -> Result<(), CoordError> {
         let p = &self.program;
@@ -110,6 +135,11 @@ impl Coordinator {
         p.net.fire(&mut self.marking, t);
         self.fired.push(t as u32);
         Ok(())
+    }
+
+    /// The finish transition `finish` would fire, for the journal.
+    pub fn last_fired(&self) -> Option<u32> {
+        self.fired.last().copied()
     }
 
     /// The state robot `robot` is active in, if any.

@@ -10,6 +10,7 @@
 //! | `mh/F/decision` | master → agents | each decision: authorizations, holds, resumes |
 //! | `mh/F/report/R` | agent `R` → master | state started/completed, stop events, faults |
 //! | `mh/F/heartbeat/R` | agent `R` → master | liveness beside the liveliness token |
+//! | `mh/F/master/beat` | master → agents | the master's heartbeat |
 //! | `mh/F/status` | any → master (query) | the fleet's state as JSON |
 //! | `mh/F/alive/master` | master (liveliness) | the master is up |
 //! | `mh/F/alive/robot/R/T` | agent (liveliness) | robot `R` of type `T` is up |
@@ -60,6 +61,10 @@ impl FleetKeys {
     /// Heartbeats of every robot.
     pub fn heartbeats(&self) -> String {
         format!("mh/{}/heartbeat/*", self.fleet)
+    }
+    /// The master's heartbeat.
+    pub fn master_beat(&self) -> String {
+        format!("mh/{}/master/beat", self.fleet)
     }
     /// The status queryable.
     pub fn status(&self) -> String {

@@ -10,10 +10,12 @@ pub mod catalog;
 pub mod codec;
 pub mod fsutil;
 pub mod hand;
+pub mod journal;
 pub mod keys;
 pub mod math;
 pub mod paper;
 pub mod program;
+pub mod protocol;
 pub mod task;
 pub mod teaching;
 

@@ -7,10 +7,14 @@
 //! process's clock (lockstep or real time) and its recording (MCAP, plots). Knows
 //! nothing of programs, masters or zenoh: a robot is only its basic nodes.
 
+pub mod cli;
 pub mod grasp;
 pub mod objects;
 pub mod physics;
+pub mod plot;
+pub mod record;
 pub mod robot;
+pub mod runner;
 pub mod scene;
 pub mod sim;
 pub mod success;

@@ -27,7 +27,7 @@ pub const FORMAT_VERSION: u16 = 1;
 const HEADER_LEN: usize = 8 + 2 + 2 + 4 + 32;
 
 /// A program's content hash (BLAKE3 of its encoded payload).
-#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct ProgramHash(pub [u8; 32]);
 
 impl ProgramHash {

@@ -32,7 +32,7 @@ pub struct ControllerNodes {
     answer: Publisher<ipc::Service, Answer, ()>,
     ticked: Listener<ipc::Service>,
     answered: Notifier<ipc::Service>,
-    frame: SensorFrame,
+    frame: std::cell::Cell<SensorFrame>,
 }
 
 impl std::fmt::Debug for ControllerNodes {
@@ -75,7 +75,7 @@ impl ControllerNodes {
             answer: pubr!(Answer, BasicNode::Answer),
             ticked: ticked.expect("asked for a listener"),
             answered: answered.expect("asked for a notifier"),
-            frame: SensorFrame::default(),
+            frame: std::cell::Cell::new(SensorFrame::default()),
         })
     }
 
@@ -91,11 +91,12 @@ impl ControllerNodes {
 
     /// Reads the newest sample of every sensor into the frame and returns it. Parts
     /// that sent nothing new keep their previous value; compare stamps to know.
-    pub fn read(&mut self) -> Result<&SensorFrame, PortError> {
+    pub fn read(&self) -> Result<SensorFrame, PortError> {
+        let mut frame = self.frame.get();
         macro_rules! upd {
             ($field:ident, $sub:ident) => {
                 if let Some(v) = latest(&self.$sub)? {
-                    self.frame.$field = v;
+                    frame.$field = v;
                 }
             };
         }
@@ -108,7 +109,8 @@ impl ControllerNodes {
         upd!(range, range);
         upd!(load, load);
         upd!(status, status);
-        Ok(&self.frame)
+        self.frame.set(frame);
+        Ok(frame)
     }
 
     /// Publishes the commands and the answer of a tick, then notifies the world.

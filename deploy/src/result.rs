@@ -1,0 +1,99 @@
+//! `result.json`: a run's outcome, from the world's predicate and the master's journal.
+
+use std::path::Path;
+
+use serde::Serialize;
+use serde_json::{Value, json};
+
+use manyhands_shared::journal::{Entry, Event, read};
+use manyhands_shared::program::FleetProgram;
+use manyhands_shared::protocol::{DecisionKind, ReportKind};
+
+/// One state as it ran.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct StateRun {
+    /// Robot that ran it.
+    pub robot: String,
+    /// Slot.
+    pub slot: u16,
+    /// State name.
+    pub state: String,
+    /// Simulated start, seconds.
+    pub start_s: f64,
+    /// Simulated end, seconds.
+    pub end_s: Option<f64>,
+    /// Wall time of its authorization, seconds since the run's first journal record.
+    pub authorized_wall_s: Option<f64>,
+}
+
+/// States, authorizations and faults read from a journal.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct FromJournal {
+    /// States in start order.
+    pub states: Vec<StateRun>,
+    /// Every authorization: `(decision seq, wall s, robot, state)`.
+    pub authorizations: Vec<Value>,
+    /// Faults.
+    pub faults: Vec<String>,
+    /// Holds and resumes: `(wall s, what)`.
+    pub holds: Vec<Value>,
+    /// Whether the master closed the run, and how.
+    pub closed: Option<(bool, String)>,
+    /// Number of records, and whether a torn one was dropped.
+    pub records: usize,
+    /// Whether the record sequence has no gaps and no duplicates.
+    pub sequence_ok: bool,
+}
+
+/// Reads the run's journal against its program.
+pub fn from_journal(path: &Path, program: &FleetProgram) -> anyhow::Result<FromJournal> {
+    let c = read(path)?;
+    let entries: &[Entry] = &c.entries;
+    let t0 = entries.first().map(|e| e.wall_ns).unwrap_or(0);
+    let wall = |e: &Entry| (e.wall_ns.saturating_sub(t0)) as f64 / 1e9;
+    let mut out = FromJournal { records: entries.len(), ..FromJournal::default() };
+    out.sequence_ok = entries.iter().enumerate().all(|(i, e)| e.seq == i as u64 + 1);
+    let name = |slot: u16, state: u16| {
+        program.machines.get(slot as usize).and_then(|m| m.states.get(state as usize)).map(|s| s.name.clone()).unwrap_or_default()
+    };
+    let mut auth_at: std::collections::BTreeMap<(u16, u16), f64> = Default::default();
+    for e in entries {
+        match &e.event {
+            Event::Decision(d) => match &d.kind {
+                DecisionKind::Authorize(list) => {
+                    for a in list {
+                        auth_at.insert((a.slot, a.state), wall(e));
+                        out.authorizations.push(json!({"seq": d.seq, "wall_s": wall(e), "robot": a.robot, "slot": a.slot, "state": name(a.slot, a.state)}));
+                    }
+                }
+                DecisionKind::Hold { reason } => out.holds.push(json!({"wall_s": wall(e), "hold": reason})),
+                DecisionKind::Resume => out.holds.push(json!({"wall_s": wall(e), "resume": true})),
+                DecisionKind::Resync { robot, slot, catch_up, state, .. } => {
+                    out.holds.push(json!({"wall_s": wall(e), "resync": robot, "slot": slot, "catch_up": catch_up.len(), "state": name(*slot, *state)}))
+                }
+                _ => {}
+            },
+            Event::Report(r) => match &r.kind {
+                ReportKind::StateStarted { slot, state, .. } => out.states.push(StateRun {
+                    robot: r.robot.clone(),
+                    slot: *slot,
+                    state: name(*slot, *state),
+                    start_s: r.time_ns as f64 / 1e9,
+                    end_s: None,
+                    authorized_wall_s: auth_at.get(&(*slot, *state)).copied(),
+                }),
+                ReportKind::StateCompleted { slot, state } => {
+                    let n = name(*slot, *state);
+                    if let Some(s) = out.states.iter_mut().rev().find(|s| s.slot == *slot && s.state == n && s.end_s.is_none()) {
+                        s.end_s = Some(r.time_ns as f64 / 1e9);
+                    }
+                }
+                _ => {}
+            },
+            Event::Fault { reason, .. } => out.faults.push(reason.clone()),
+            Event::Closed { completed, reason } => out.closed = Some((*completed, reason.clone())),
+            _ => {}
+        }
+    }
+    Ok(out)
+}

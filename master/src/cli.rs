@@ -1,0 +1,180 @@
+//! The `master` command line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use manyhands_fleet_bus::zenoh::Wait;
+use manyhands_fleet_bus::{LEASE_MS, Role, open};
+use manyhands_shared::keys::FleetKeys;
+
+use crate::server::{Config, Master, Policy, ProgramSource};
+
+/// The fleet's master.
+#[derive(Debug, Parser)]
+#[command(name = "master", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum OnLoss {
+    /// Wait for a restart, then hand the work to a spare, then abort.
+    Recover,
+    /// Hand the work to a spare at once, else abort.
+    Reassign,
+    /// Wait for a restart, else abort.
+    Restart,
+    /// Abort at once.
+    Abort,
+}
+
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// The fleet's id.
+    #[arg(long)]
+    fleet: String,
+    /// Listen on these zenoh endpoints (the single-host hub).
+    #[arg(long)]
+    listen: Vec<String>,
+    /// Connect to these endpoints instead (a router, across hosts).
+    #[arg(long)]
+    connect: Vec<String>,
+    /// Run as a zenoh router (for fleets across hosts).
+    #[arg(long)]
+    router: bool,
+    /// The program; without it, wait for `teacher compile --publish`.
+    #[arg(long)]
+    program: Option<PathBuf>,
+    /// The journal file (resumed when it exists).
+    #[arg(long)]
+    journal: PathBuf,
+    /// Seconds to wait for every robot.
+    #[arg(long, default_value_t = 60.0)]
+    assemble_timeout_s: f64,
+    /// A robot silent for this long is lost, ms.
+    #[arg(long, default_value_t = 500)]
+    heartbeat_deadline_ms: u64,
+    /// What to do when a robot is lost.
+    #[arg(long, value_enum, default_value_t = OnLoss::Recover)]
+    on_loss: OnLoss,
+    /// How long to wait for a lost robot's agent to come back, seconds.
+    #[arg(long, default_value_t = 10.0)]
+    rejoin_wait_s: f64,
+    /// Keep answering status this long after the run, seconds.
+    #[arg(long, default_value_t = 0.5)]
+    linger_s: f64,
+}
+
+#[derive(Debug, clap::Args)]
+struct StatusArgs {
+    /// The fleet's id.
+    #[arg(long)]
+    fleet: String,
+    /// The master's (or a router's) endpoint.
+    #[arg(long, required = true)]
+    connect: Vec<String>,
+    /// Print the raw JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the master of a fleet.
+    Run(RunArgs),
+    /// Ask a running master for the fleet's state.
+    Status(StatusArgs),
+}
+
+fn run_master(a: RunArgs) -> Result<ExitCode> {
+    let role = if a.router {
+        Role::Router { listen: a.listen.clone() }
+    } else if !a.connect.is_empty() {
+        Role::Remote { listen: a.listen.clone(), connect: a.connect.clone() }
+    } else {
+        Role::Hub { listen: a.listen.clone() }
+    };
+    let (rejoin, reassign) = match a.on_loss {
+        OnLoss::Recover => (a.rejoin_wait_s, true),
+        OnLoss::Reassign => (0.0, true),
+        OnLoss::Restart => (a.rejoin_wait_s, false),
+        OnLoss::Abort => (0.0, false),
+    };
+    let cfg = Config {
+        fleet: a.fleet.clone(),
+        role,
+        program: a.program.clone().map(ProgramSource::File).unwrap_or(ProgramSource::Published),
+        journal: a.journal.clone(),
+        assemble_timeout: Duration::from_secs_f64(a.assemble_timeout_s),
+        heartbeat_deadline: Duration::from_millis(a.heartbeat_deadline_ms),
+        policy: Policy {
+            rejoin_wait: Duration::from_secs_f64(rejoin),
+            reassign,
+            recovery_timeout: Duration::from_secs(120),
+        },
+    };
+    let mut m = Master::start(cfg)?;
+    tracing::info!(fleet = %a.fleet, "master running");
+    let (completed, reason) = m.run(Duration::from_secs_f64(a.linger_s))?;
+    println!("{}", serde_json::json!({"completed": completed, "reason": reason}));
+    Ok(if completed { ExitCode::SUCCESS } else { ExitCode::from(2) })
+}
+
+fn status(a: StatusArgs) -> Result<ExitCode> {
+    let s = open(&Role::Client { connect: a.connect.clone() }, LEASE_MS)?;
+    let keys = FleetKeys::new(&a.fleet);
+    let replies = s
+        .get(keys.status())
+        .timeout(Duration::from_secs(3))
+        .wait()
+        .map_err(|e| anyhow::anyhow!("status query: {e}"))?;
+    let reply = replies.recv().map_err(|_| anyhow::anyhow!("no master of fleet {} answered", a.fleet))?;
+    let sample = reply.result().map_err(|e| anyhow::anyhow!("the master answered with an error: {e:?}"))?;
+    let text = String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned();
+    if a.json {
+        println!("{text}");
+        return Ok(ExitCode::SUCCESS);
+    }
+    let v: serde_json::Value = serde_json::from_str(&text).context("the status is not JSON")?;
+    println!("fleet {} — {} — {}", v["fleet"], v["task"], v["status"]);
+    for r in v["robots"].as_array().into_iter().flatten() {
+        println!(
+            "  {:<12} {:<9} {:<8} state {:<24} since {:>6} s",
+            r["id"].as_str().unwrap_or("?"),
+            r["type"].as_str().unwrap_or("?"),
+            r["health"].as_str().unwrap_or("?"),
+            r["state"].as_str().unwrap_or("—"),
+            r["since_s"].as_f64().map(|x| format!("{x:.1}")).unwrap_or_else(|| "—".into())
+        );
+    }
+    println!("  refused: {}", v["refused"]);
+    let _ = s.close().wait();
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the command line; the binary's whole `main`.
+pub fn main() -> ExitCode {
+    let _ = tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("MANYHANDS_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn")),
+        )
+        .try_init();
+    let r = match Cli::parse().command {
+        Command::Run(a) => run_master(a),
+        Command::Status(a) => status(a),
+    };
+    match r {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("master: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,200 @@
+//! The agent's side of the fleet bus (zenoh): its liveliness token, the master's
+//! decisions and heartbeat in, reports and heartbeats out. zenoh's callbacks never
+//! block: they hand messages to the control loop through a channel and a waker
+//! thread that notifies the loop's iceoryx2 wake event.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::Duration;
+
+use manyhands_basic_nodes::wake::Waker;
+use manyhands_fleet_bus::zenoh::sample::SampleKind;
+use manyhands_fleet_bus::zenoh::{Session, Wait};
+use manyhands_fleet_bus::{LEASE_MS, Role, open};
+use manyhands_shared::keys::FleetKeys;
+use manyhands_shared::program::ProgramHash;
+use manyhands_shared::protocol::{Decision, Heartbeat, Kind, MasterBeat, Report, decode, encode};
+
+/// Something from the bus for the control loop.
+#[derive(Debug, Clone)]
+pub enum Inbound {
+    /// A decision of the master.
+    Decision(Decision),
+    /// The master's heartbeat.
+    Beat(MasterBeat),
+    /// The master's liveliness token appeared (true) or went (false).
+    MasterAlive(bool),
+    /// A message on the fleet's keys that did not decode (counted, logged).
+    Garbage(String),
+}
+
+/// Numbers the control loop shares with the heartbeat thread.
+#[derive(Debug, Default)]
+pub struct Shared {
+    /// Latest decision seen.
+    pub decision_seq: AtomicU64,
+    /// Latest tick seen.
+    pub tick: AtomicU64,
+    /// Whether the robot is held.
+    pub holding: AtomicBool,
+    /// Stop everything (set by SIGTERM/SIGINT too).
+    pub stop: Arc<AtomicBool>,
+}
+
+/// The agent's bus: a session, a token, subscriptions and a publisher.
+pub struct Bus {
+    session: Session,
+    keys: FleetKeys,
+    robot: String,
+    _token: manyhands_fleet_bus::zenoh::liveliness::LivelinessToken,
+    out: Sender<Vec<u8>>,
+}
+
+impl std::fmt::Debug for Bus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bus").field("robot", &self.robot).finish_non_exhaustive()
+    }
+}
+
+/// Opens the bus for robot `robot` of type `robot_type`. Inbound messages go to the
+/// returned receiver, each followed by a wake of the control loop.
+pub fn connect(
+    role: &Role,
+    keys: FleetKeys,
+    run: &str,
+    robot: &str,
+    robot_type: &str,
+    shared: Arc<Shared>,
+    program: ProgramHash,
+    incarnation: u64,
+) -> anyhow::Result<(Bus, Receiver<Inbound>)> {
+    let session = open(role, LEASE_MS)?;
+    let (tx_in, rx_in) = channel::<Inbound>();
+    let (tx_wake, rx_wake) = channel::<Inbound>();
+    // The waker thread owns the iceoryx2 notifier (ports are not Send).
+    let (run_s, robot_s) = (run.to_string(), robot.to_string());
+    let stop_w = shared.clone();
+    std::thread::Builder::new().name("waker".into()).spawn(move || {
+        let waker = match Waker::new(&run_s, &robot_s) {
+            Ok(w) => w,
+            Err(e) => {
+                tracing::error!(error = %e, "cannot create the waker");
+                return;
+            }
+        };
+        while let Ok(m) = rx_wake.recv() {
+            if tx_in.send(m).is_err() || stop_w.stop.load(Ordering::Relaxed) {
+                break;
+            }
+            let _ = waker.wake();
+        }
+    })?;
+
+    let tx = tx_wake.clone();
+    session
+        .declare_subscriber(keys.decision())
+        .callback(move |s| {
+            let bytes = s.payload().to_bytes();
+            let _ = tx.send(match decode::<Decision>(Kind::Decision, &bytes) {
+                Ok(d) => Inbound::Decision(d),
+                Err(e) => Inbound::Garbage(format!("decision: {e}")),
+            });
+        })
+        .background()
+        .wait()
+        .map_err(|e| anyhow::anyhow!("subscribe decisions: {e}"))?;
+    let tx = tx_wake.clone();
+    session
+        .declare_subscriber(keys.master_beat())
+        .callback(move |s| {
+            let bytes = s.payload().to_bytes();
+            let _ = tx.send(match decode::<MasterBeat>(Kind::MasterBeat, &bytes) {
+                Ok(b) => Inbound::Beat(b),
+                Err(e) => Inbound::Garbage(format!("master beat: {e}")),
+            });
+        })
+        .background()
+        .wait()
+        .map_err(|e| anyhow::anyhow!("subscribe master beat: {e}"))?;
+    let tx = tx_wake.clone();
+    session
+        .liveliness()
+        .declare_subscriber(keys.master_alive())
+        .history(true)
+        .callback(move |s| {
+            let _ = tx.send(Inbound::MasterAlive(s.kind() == SampleKind::Put));
+        })
+        .background()
+        .wait()
+        .map_err(|e| anyhow::anyhow!("watch the master: {e}"))?;
+    let token = session
+        .liveliness()
+        .declare_token(keys.robot_alive(robot, robot_type))
+        .wait()
+        .map_err(|e| anyhow::anyhow!("liveliness token: {e}"))?;
+
+    // Reports go out from one thread, in order.
+    let (out, rx_out) = channel::<Vec<u8>>();
+    let pub_session = session.clone();
+    let report_key = keys.report(robot);
+    std::thread::Builder::new().name("reports".into()).spawn(move || {
+        while let Ok(bytes) = rx_out.recv() {
+            if let Err(e) = pub_session.put(&report_key, bytes).wait() {
+                tracing::warn!(error = %e, "report not sent");
+            }
+        }
+    })?;
+    // Heartbeats every 100 ms.
+    let hb_session = session.clone();
+    let hb_key = keys.heartbeat(robot);
+    let robot_hb = robot.to_string();
+    std::thread::Builder::new().name("heartbeat".into()).spawn(move || {
+        while !shared.stop.load(Ordering::Relaxed) {
+            let hb = Heartbeat {
+                program,
+                robot: robot_hb.clone(),
+                incarnation,
+                decision_seq: shared.decision_seq.load(Ordering::Relaxed),
+                tick: shared.tick.load(Ordering::Relaxed),
+                holding: shared.holding.load(Ordering::Relaxed),
+            };
+            let _ = hb_session.put(&hb_key, encode(Kind::Heartbeat, &hb)).wait();
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    })?;
+    Ok((Bus { session, keys, robot: robot.to_string(), _token: token, out }, rx_in))
+}
+
+impl Bus {
+    /// Sends a report (in order, from the reports thread).
+    pub fn report(&self, r: &Report) {
+        let _ = self.out.send(encode(Kind::Report, r));
+    }
+
+    /// Fetches the program from the master: its `.fleet` bytes.
+    pub fn fetch_program(&self, within: Duration) -> anyhow::Result<Vec<u8>> {
+        let deadline = std::time::Instant::now() + within;
+        loop {
+            let replies = self
+                .session
+                .get(self.keys.program_get())
+                .timeout(Duration::from_millis(1000))
+                .wait()
+                .map_err(|e| anyhow::anyhow!("program query: {e}"))?;
+            while let Ok(reply) = replies.recv() {
+                if let Ok(sample) = reply.result() {
+                    return Ok(sample.payload().to_bytes().to_vec());
+                }
+            }
+            if std::time::Instant::now() >= deadline {
+                anyhow::bail!("no master answered {} within {within:?}", self.keys.program_get());
+            }
+        }
+    }
+
+    /// Closes the session.
+    pub fn close(self) {
+        let _ = self.session.close().wait();
+    }
+}

@@ -1,0 +1,212 @@
+//! The `robot-agent` command line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+
+use manyhands_basic_nodes::ControllerNodes;
+use manyhands_basic_nodes::config::node;
+use manyhands_fleet_bus::Role;
+use manyhands_shared::keys::{FleetKeys, agent_node};
+use manyhands_shared::program::{RobotState, decode_program};
+
+use crate::behavior::Site;
+use crate::bus::{Shared, connect};
+use crate::control::{Control, Ending, run};
+
+/// Run one robot's part of a fleet program.
+#[derive(Debug, Parser)]
+#[command(name = "robot-agent", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, clap::Args)]
+struct SiteArgs {
+    /// Lift height that reaches this robot's grasp feature, metres (deployment knowledge).
+    #[arg(long, default_value_t = 0.0)]
+    grasp_height_m: f32,
+}
+
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// The run's id (iceoryx2 prefix shared with the world).
+    #[arg(long)]
+    run_id: String,
+    /// The fleet's id (zenoh keys); defaults to the run id.
+    #[arg(long)]
+    fleet: Option<String>,
+    /// This robot's id.
+    #[arg(long)]
+    robot: String,
+    /// This robot's catalog type.
+    #[arg(long = "type")]
+    robot_type: String,
+    /// The program, from a file; without it, fetched from the master.
+    #[arg(long)]
+    program: Option<PathBuf>,
+    /// zenoh endpoints to connect to (the master, or a router).
+    #[arg(long, required = true)]
+    connect: Vec<String>,
+    /// Listen on this endpoint (another host's address); loopback otherwise.
+    #[arg(long)]
+    listen: Option<String>,
+    #[command(flatten)]
+    site: SiteArgs,
+}
+
+#[derive(Debug, clap::Args)]
+struct ScriptArgs {
+    /// The run's id.
+    #[arg(long)]
+    run_id: String,
+    /// The robot.
+    #[arg(long)]
+    robot: String,
+    /// States to run (JSON array of program states).
+    #[arg(long)]
+    states: PathBuf,
+    /// Whether the robot has a lift axis, and its travel (m).
+    #[arg(long, default_value_t = 0.45)]
+    lift_travel_m: f32,
+    #[command(flatten)]
+    site: SiteArgs,
+    /// Write the outcome (JSON) here.
+    #[arg(long)]
+    outcome: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run as the fleet's agent for one robot.
+    Run(RunArgs),
+    /// Run a scripted list of states with no master (for testing a world).
+    Script(ScriptArgs),
+}
+
+fn incarnation() -> u64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
+}
+
+fn run_agent(a: RunArgs) -> Result<ExitCode> {
+    let shared = Arc::new(Shared::default());
+    crate::signals::install(shared.stop.clone())?;
+    let fleet = a.fleet.clone().unwrap_or_else(|| a.run_id.clone());
+    let keys = FleetKeys::new(&fleet);
+    let role = match &a.listen {
+        Some(l) => Role::Remote { listen: vec![l.clone()], connect: a.connect.clone() },
+        None => Role::Member { connect: a.connect.clone() },
+    };
+    // The program: from a file, else fetched; the hash is checked against the master's.
+    let file_bytes = match &a.program {
+        Some(p) => Some(std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?),
+        None => None,
+    };
+    let file_hash = match &file_bytes {
+        Some(b) => Some(decode_program(b).with_context(|| "the program file is refused")?.1),
+        None => None,
+    };
+    let inc = incarnation();
+    let placeholder = file_hash.unwrap_or(manyhands_shared::program::ProgramHash([0; 32]));
+    let (bus, inbox) = connect(&role, keys.clone(), &a.run_id, &a.robot, &a.robot_type, shared.clone(), placeholder, inc)?;
+    let master_bytes = bus.fetch_program(Duration::from_secs(30)).context("cannot get the program from the master")?;
+    let (master_program, master_hash) = decode_program(&master_bytes).context("the master's program is refused")?;
+    if let Some(h) = file_hash
+        && h != master_hash
+    {
+        bail!(
+            "the program file's hash {} does not match the master's {}: refusing to run it",
+            h.short(),
+            master_hash.short()
+        );
+    }
+    if file_hash.is_none() && placeholder != master_hash {
+        // Heartbeats carry the hash: restart them with the right one by reconnecting.
+        drop(bus);
+        let (bus2, inbox2) = connect(&role, keys, &a.run_id, &a.robot, &a.robot_type, shared.clone(), master_hash, inc)?;
+        return serve(a, bus2, inbox2, master_program, master_hash, shared, inc);
+    }
+    serve(a, bus, inbox, master_program, master_hash, shared, inc)
+}
+
+fn serve(
+    a: RunArgs,
+    bus: crate::bus::Bus,
+    inbox: std::sync::mpsc::Receiver<crate::bus::Inbound>,
+    program: manyhands_shared::program::FleetProgram,
+    hash: manyhands_shared::program::ProgramHash,
+    shared: Arc<Shared>,
+    inc: u64,
+) -> Result<ExitCode> {
+    let spec = program
+        .catalog
+        .get(&a.robot_type)
+        .with_context(|| format!("robot type {:?} is not in the program's catalog", a.robot_type))?
+        .clone();
+    if let Some(i) = program.robot_index(&a.robot)
+        && program.robots[i].robot_type != a.robot_type
+    {
+        bail!(
+            "{} is a {} robot, but the program's slot {} needs a {}",
+            a.robot,
+            a.robot_type,
+            a.robot,
+            program.robots[i].robot_type
+        );
+    }
+    let site = Site { grasp_height_m: a.site.grasp_height_m, has_lift: spec.has_lift(), lift_travel_m: spec.lift_travel_m() as f32 };
+    let program = Arc::new(program);
+    let iox = node(&a.run_id, &agent_node(&a.robot))?;
+    let nodes = ControllerNodes::open(&iox, &a.robot)?;
+    let mut control = Control::new(&a.robot, program, hash, site, inc);
+    tracing::info!(robot = %a.robot, slot = ?control.slot(), program = %hash.short(), "agent running");
+    let ending = run(&iox, &nodes, &bus, &inbox, &mut control, &shared, &a.robot, &a.robot_type)?;
+    shared.stop.store(true, Ordering::Relaxed);
+    tracing::info!(robot = %a.robot, ?ending, garbage = control.garbage(), stale = control.stale_decisions, "agent ending");
+    // Hold the robot on the way out: one last hold command is the motors' default.
+    drop(nodes);
+    drop(iox);
+    bus.close();
+    Ok(match ending {
+        Ending::Stopped { completed: true, .. } | Ending::Interrupted => ExitCode::SUCCESS,
+        Ending::Stopped { .. } => ExitCode::from(2),
+    })
+}
+
+fn run_script(a: ScriptArgs) -> Result<ExitCode> {
+    let stop = Arc::new(AtomicBool::new(false));
+    crate::signals::install(stop.clone())?;
+    let text = std::fs::read_to_string(&a.states).with_context(|| format!("cannot read {}", a.states.display()))?;
+    let states: Vec<RobotState> = serde_json::from_str(&text).with_context(|| format!("{}: not a JSON list of states", a.states.display()))?;
+    let site = Site { grasp_height_m: a.site.grasp_height_m, has_lift: a.lift_travel_m > 0.0, lift_travel_m: a.lift_travel_m };
+    let outcome = crate::script::run(&a.run_id, &a.robot, states, site, &stop)?;
+    if let Some(p) = &a.outcome {
+        std::fs::write(p, serde_json::to_vec(&outcome)?).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the command line; the binary's whole `main`.
+pub fn main() -> ExitCode {
+    let _ = tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(
+        tracing_subscriber::EnvFilter::try_from_env("MANYHANDS_LOG").unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn")),
+    ).try_init();
+    manyhands_basic_nodes::config::quiet_logs();
+    let r = match Cli::parse().command {
+        Command::Run(a) => run_agent(a),
+        Command::Script(a) => run_script(a),
+    };
+    match r {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("robot-agent: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,99 @@
+//! What an agent tells the master, on `mh/F/report/R` and `mh/F/heartbeat/R`.
+
+use serde::{Deserialize, Serialize};
+
+use super::master_to_agent::StepBaseline;
+use crate::program::ProgramHash;
+
+/// What a report says.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+pub enum ReportKind {
+    /// The agent is up with the program, serving a slot (or standing by).
+    Joined {
+        /// The robot's catalog type.
+        robot_type: String,
+        /// The agent's process id.
+        pid: u32,
+        /// The slot it serves, if it is in the program.
+        slot: Option<u16>,
+    },
+    /// A state began (its first step's baseline).
+    StateStarted {
+        /// Slot.
+        slot: u16,
+        /// State.
+        state: u16,
+        /// Baseline of step 0.
+        baseline: StepBaseline,
+    },
+    /// A step's stop event fired (the paper: every stop event is reported).
+    StepDone {
+        /// Slot.
+        slot: u16,
+        /// State.
+        state: u16,
+        /// The step done.
+        step: u16,
+        /// The stop event, in words.
+        event: String,
+        /// Baseline of the next step.
+        next_baseline: StepBaseline,
+    },
+    /// A state's last step is done.
+    StateCompleted {
+        /// Slot.
+        slot: u16,
+        /// State.
+        state: u16,
+    },
+    /// A robot taking over a slot has replayed its catch-up states.
+    CaughtUp {
+        /// Slot.
+        slot: u16,
+    },
+    /// Something failed: a step timed out, the robot's motors were found held.
+    Fault {
+        /// Slot.
+        slot: Option<u16>,
+        /// State.
+        state: Option<u16>,
+        /// What.
+        reason: String,
+    },
+}
+
+/// An agent's report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+pub struct Report {
+    /// The program the agent runs.
+    pub program: ProgramHash,
+    /// The robot.
+    pub robot: String,
+    /// The agent's incarnation (process start time, ns since the epoch).
+    pub incarnation: u64,
+    /// Sequence number of the report within the incarnation.
+    pub seq: u64,
+    /// World tick when it was made.
+    pub tick: u64,
+    /// Robot time, ns.
+    pub time_ns: u64,
+    /// What.
+    pub kind: ReportKind,
+}
+
+/// An agent's heartbeat.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+pub struct Heartbeat {
+    /// The program.
+    pub program: ProgramHash,
+    /// The robot.
+    pub robot: String,
+    /// Incarnation.
+    pub incarnation: u64,
+    /// Latest decision seen.
+    pub decision_seq: u64,
+    /// Latest tick seen.
+    pub tick: u64,
+    /// Whether the agent is holding its robot.
+    pub holding: bool,
+}

@@ -1,0 +1,116 @@
+//! The fleet protocol's one codec: a four-byte header (`MH` + message kind + protocol
+//! version) and the project's binary codec. A golden-bytes test fails when the wire
+//! format changes by accident.
+
+use bincode::{Decode, Encode};
+
+use crate::codec::{from_bytes, to_bytes};
+
+/// The protocol version this build speaks.
+pub const PROTOCOL_VERSION: u8 = 1;
+
+/// Which message a payload carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Kind {
+    /// [`super::Decision`].
+    Decision = b'D',
+    /// [`super::MasterBeat`].
+    MasterBeat = b'B',
+    /// [`super::Report`].
+    Report = b'R',
+    /// [`super::Heartbeat`].
+    Heartbeat = b'H',
+}
+
+/// A payload that is not a message of this protocol.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum WireError {
+    /// Shorter than a header, or not starting with `MH`.
+    #[error("not a manyhands message ({len} bytes)")]
+    NotOurs {
+        /// Length of the payload.
+        len: usize,
+    },
+    /// Another message kind than expected.
+    #[error("expected a {expected:?} message, got kind byte {found:#04x}")]
+    WrongKind {
+        /// Expected kind.
+        expected: Kind,
+        /// Byte found.
+        found: u8,
+    },
+    /// Another protocol version.
+    #[error("protocol version {found}, this build speaks {PROTOCOL_VERSION}")]
+    Version {
+        /// Version found.
+        found: u8,
+    },
+    /// The body does not decode.
+    #[error("malformed body: {0}")]
+    Body(String),
+}
+
+/// Encodes a message.
+pub fn encode<T: Encode>(kind: Kind, msg: &T) -> Vec<u8> {
+    let body = to_bytes(msg);
+    let mut out = Vec::with_capacity(4 + body.len());
+    out.extend_from_slice(&[b'M', b'H', kind as u8, PROTOCOL_VERSION]);
+    out.extend_from_slice(&body);
+    out
+}
+
+/// Decodes a message of kind `kind`.
+pub fn decode<T: Decode<()>>(kind: Kind, bytes: &[u8]) -> Result<T, WireError> {
+    if bytes.len() < 4 || bytes[0] != b'M' || bytes[1] != b'H' {
+        return Err(WireError::NotOurs { len: bytes.len() });
+    }
+    if bytes[2] != kind as u8 {
+        return Err(WireError::WrongKind { expected: kind, found: bytes[2] });
+    }
+    if bytes[3] != PROTOCOL_VERSION {
+        return Err(WireError::Version { found: bytes[3] });
+    }
+    from_bytes(&bytes[4..]).map_err(|e| WireError::Body(e.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::program::ProgramHash;
+    use crate::protocol::{Authorization, Decision, DecisionKind};
+
+    #[test]
+    fn decision_golden_bytes() {
+        let d = Decision {
+            program: ProgramHash([7; 32]),
+            epoch: 1,
+            seq: 42,
+            in_reply_to: Some(("lift-1".into(), 3)),
+            kind: DecisionKind::Authorize(vec![Authorization { robot: "lift-1".into(), slot: 0, state: 2, delay_ms: 0 }]),
+        };
+        let bytes = encode(Kind::Decision, &d);
+        let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+        assert_eq!(
+            hex,
+            "4d4844010707070707070707070707070707070707070707070707070707070707070707012a01066c6966742d3103010106\
+             6c6966742d31000200",
+            "the wire format changed: bump PROTOCOL_VERSION and update this golden"
+        );
+        let back: Decision = decode(Kind::Decision, &bytes).expect("round trip");
+        assert_eq!(back, d);
+    }
+
+    #[test]
+    fn garbage_wrong_kind_and_version_are_refused() {
+        assert!(matches!(decode::<Decision>(Kind::Decision, b"hello"), Err(WireError::NotOurs { .. })));
+        let mut b = encode(Kind::Decision, &Decision { program: ProgramHash([0; 32]), epoch: 0, seq: 0, in_reply_to: None, kind: DecisionKind::Ack });
+        assert!(matches!(decode::<Decision>(Kind::Report, &b), Err(WireError::WrongKind { .. })));
+        b[3] = 9;
+        assert!(matches!(decode::<Decision>(Kind::Decision, &b), Err(WireError::Version { found: 9 })));
+        b[3] = PROTOCOL_VERSION;
+        b.truncate(10);
+        assert!(matches!(decode::<Decision>(Kind::Decision, &b), Err(WireError::Body(_))));
+    }
+}

@@ -1,0 +1,109 @@
+//! What the master tells the agents, on `mh/F/decision` (one stream, every agent
+//! reads all of it: a decision's sequence number orders the fleet).
+
+use serde::{Deserialize, Serialize};
+
+use crate::program::ProgramHash;
+
+/// One robot allowed into one state of its program.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+pub struct Authorization {
+    /// The robot (its id as it is now serving the slot).
+    pub robot: String,
+    /// The program slot (robot index) it serves.
+    pub slot: u16,
+    /// The state index in the slot's machine.
+    pub state: u16,
+    /// Start this much robot time after receiving it, ms.
+    pub delay_ms: u32,
+}
+
+/// Sensor values at the start of a step, for resuming a state after a restart.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+pub struct StepBaseline {
+    /// Lift height, m.
+    pub lift_m: f32,
+    /// Odometry, m.
+    pub travelled_m: f64,
+    /// Jaw force, N.
+    pub force_n: f32,
+    /// Jaw opening, m.
+    pub opening_m: f32,
+    /// Range, m.
+    pub distance_m: f32,
+    /// Forward load, N.
+    pub load_n: f32,
+    /// Robot time, ns.
+    pub time_ns: u64,
+}
+
+/// What a decision says.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+pub enum DecisionKind {
+    /// The fleet is assembled: the run starts (agents report ready to their robots).
+    Start,
+    /// Robots may enter these states.
+    Authorize(Vec<Authorization>),
+    /// A report was taken; nothing new is authorized.
+    Ack,
+    /// Every robot holds: base stopped, grip and lift kept.
+    Hold {
+        /// Why.
+        reason: String,
+    },
+    /// The hold is over: robots go on with their states.
+    Resume,
+    /// A robot (restarted, or a spare taking over a slot) re-enters `state` of `slot` at
+    /// `step`, re-reading its sensors; `catch_up` lists states it performs first
+    /// (a spare replaying a lost robot's approach) without further authorization.
+    Resync {
+        /// The robot.
+        robot: String,
+        /// The slot it serves.
+        slot: u16,
+        /// States to perform first, in order.
+        catch_up: Vec<u16>,
+        /// The state to re-enter (or, when `start` is false, the state the slot is
+        /// ready for once caught up).
+        state: u16,
+        /// Whether `state` is authorized: enter it after catching up.
+        start: bool,
+        /// The step to resume at.
+        step: u16,
+        /// The step's baseline, when it had begun.
+        baseline: Option<StepBaseline>,
+    },
+    /// The run is over.
+    Stop {
+        /// Completed, or why it was aborted.
+        reason: String,
+        /// Whether every robot finished its program.
+        completed: bool,
+    },
+}
+
+/// A decision of the master.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+pub struct Decision {
+    /// The program it is about.
+    pub program: ProgramHash,
+    /// The master's incarnation (a restarted master takes the next).
+    pub epoch: u32,
+    /// Sequence number over the run (continues across master restarts).
+    pub seq: u64,
+    /// The report this answers, `(robot, report seq)`.
+    pub in_reply_to: Option<(String, u64)>,
+    /// What it says.
+    pub kind: DecisionKind,
+}
+
+/// The master's heartbeat on `mh/F/master/beat`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+pub struct MasterBeat {
+    /// The program.
+    pub program: ProgramHash,
+    /// Incarnation.
+    pub epoch: u32,
+    /// Latest decision's sequence number.
+    pub seq: u64,
+}

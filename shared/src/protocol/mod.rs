@@ -1,0 +1,9 @@
+//! The fleet protocol between the master and the agents, by direction, with one codec.
+
+pub mod agent_to_master;
+pub mod codec;
+pub mod master_to_agent;
+
+pub use agent_to_master::{Heartbeat, Report, ReportKind};
+pub use codec::{Kind, PROTOCOL_VERSION, WireError, decode, encode};
+pub use master_to_agent::{Authorization, Decision, DecisionKind, MasterBeat, StepBaseline};

@@ -1,0 +1,203 @@
+//! The `world` command line.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use serde_json::json;
+
+use manyhands_shared::catalog::Catalog;
+use manyhands_shared::PaperTask;
+
+use crate::runner::{Clock, RunConfig, run};
+use crate::{Scene, World, plot, record};
+
+/// The simulated world of the paper's small robots, served as basic nodes.
+#[derive(Debug, Parser)]
+#[command(name = "world", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ClockArg {
+    Lockstep,
+    Realtime,
+}
+
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// A scene file (TOML).
+    #[arg(long, conflicts_with = "task")]
+    scene: Option<PathBuf>,
+    /// A paper task's built-in scene.
+    #[arg(long)]
+    task: Option<PaperTask>,
+    /// With the built-in scene, add spare robots.
+    #[arg(long)]
+    spares: bool,
+    /// Robot catalog (default: the paper's, with the scene's robot counts).
+    #[arg(long)]
+    catalog: Option<PathBuf>,
+    /// The run's id: iceoryx2 prefix shared with the agents.
+    #[arg(long)]
+    run_id: String,
+    /// Where to write the world's outputs.
+    #[arg(long)]
+    out: PathBuf,
+    /// Seed of sensor noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Sensor noise multiplier (0: exact sensors).
+    #[arg(long, default_value_t = 1.0)]
+    noise: f32,
+    /// Perturb the scene as trial K (±2 cm, ±3°).
+    #[arg(long)]
+    perturb: Option<u64>,
+    /// Lockstep (deterministic, as fast as possible) or real time.
+    #[arg(long, value_enum, default_value_t = ClockArg::Lockstep)]
+    clock: ClockArg,
+    /// Real-time factor for --clock realtime.
+    #[arg(long, default_value_t = 1.0)]
+    rtf: f64,
+    /// Lockstep: longest wait for a controller's answer, ms.
+    #[arg(long, default_value_t = 250)]
+    answer_timeout_ms: u64,
+    /// Longest wait for every controller to be ready, seconds.
+    #[arg(long, default_value_t = 60.0)]
+    start_timeout_s: f64,
+    /// Stop after this much simulated time, seconds.
+    #[arg(long, default_value_t = 300.0)]
+    max_sim_s: f64,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the world until stopped (SIGTERM/SIGINT) or the maximum time.
+    Run(RunArgs),
+}
+
+fn install_stop(stop: &Arc<AtomicBool>) -> Result<()> {
+    use nix::sys::signal::{SaFlags, SigAction, SigHandler, SigSet, Signal, sigaction};
+    static STOP: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    let _ = STOP.set(stop.clone());
+    extern "C" fn on_signal(_: i32) {
+        if let Some(s) = STOP.get() {
+            s.store(true, Ordering::Relaxed);
+        }
+    }
+    let action = SigAction::new(SigHandler::Handler(on_signal), SaFlags::empty(), SigSet::empty());
+    for sig in [Signal::SIGTERM, Signal::SIGINT] {
+        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+        unsafe { sigaction(sig, &action) }.context("cannot install signal handlers")?;
+    }
+    Ok(())
+}
+
+fn run_world(a: RunArgs) -> Result<ExitCode> {
+    let base_scene = match (&a.scene, a.task) {
+        (Some(p), _) => {
+            let catalog = match &a.catalog {
+                Some(c) => Catalog::load(c)?,
+                None => Catalog::paper_default(),
+            };
+            Scene::load(p, &catalog)?
+        }
+        (None, Some(t)) => Scene::paper(t, a.spares),
+        (None, None) => anyhow::bail!("give --scene FILE or --task task1|task2|task3|task4"),
+    };
+    let catalog = match &a.catalog {
+        Some(c) => Catalog::load(c)?,
+        None => base_scene.catalog(),
+    };
+    let scene = match a.perturb {
+        Some(k) => base_scene.perturbed(k, 0.02, 3.0),
+        None => base_scene,
+    };
+    std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
+    let mut world = World::new(scene, &catalog, a.seed, a.noise)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    install_stop(&stop)?;
+    let clock = match a.clock {
+        ClockArg::Lockstep => Clock::Lockstep,
+        ClockArg::Realtime => Clock::Realtime { rtf: a.rtf },
+    };
+    let cfg = RunConfig {
+        run: a.run_id.clone(),
+        clock,
+        answer_timeout: Duration::from_millis(a.answer_timeout_ms),
+        start_timeout: Duration::from_secs_f64(a.start_timeout_s),
+        max_sim_s: a.max_sim_s,
+    };
+    tracing::info!(run = %a.run_id, robots = world.robots.len(), "world ready, waiting for controllers");
+    let outcome = run(&mut world, &cfg, &stop);
+    let report = match outcome {
+        Ok(r) => r,
+        Err(e) => {
+            let text = json!({"error": e.to_string()});
+            let _ = manyhands_shared::fsutil::write_atomic(&a.out.join("world-result.json"), text.to_string().as_bytes());
+            return Err(e.into());
+        }
+    };
+    let success = world.success.succeeded();
+    let result = json!({
+        "task": world.scene.task,
+        "success": success,
+        "achieved_at_s": world.success.achieved_at_tick.map(|t| t as f64 * crate::sim::DT_S as f64),
+        "predicate": world.success,
+        "dropped": world.dropped(),
+        "collided": !world.collisions.is_empty(),
+        "collisions": world.collisions,
+        "grip_events": world.grip_events,
+        "digest": world.digest(),
+        "clock": cfg.clock,
+        "seed": a.seed,
+        "robots": report.robots,
+        "timing": report.timing,
+        "stopped": report.stopped,
+    });
+    let mut meta = BTreeMap::new();
+    meta.insert("task".to_string(), world.scene.task.to_string());
+    meta.insert("digest".to_string(), world.digest());
+    meta.insert("success".to_string(), success.to_string());
+    let mcap = record::mcap_bytes(&world, meta).context("cannot encode the world's MCAP")?;
+    let w = |name: &str, bytes: &[u8]| {
+        manyhands_shared::fsutil::write_atomic(&a.out.join(name), bytes).with_context(|| format!("cannot write {name}"))
+    };
+    w("world.mcap", &mcap)?;
+    w("world.csv", record::csv(&world).as_bytes())?;
+    w("scene.toml", world.scene.to_toml().as_bytes())?;
+    if let Err(e) = plot::write(&world, &a.out) {
+        tracing::warn!(error = %e, "trajectory plot not written");
+    }
+    w("world-result.json", serde_json::to_string_pretty(&result)?.as_bytes())?;
+    tracing::info!(success, ticks = report.timing.ticks, "world stopped: {}", report.stopped);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the command line; the binary's whole `main`.
+pub fn main() -> ExitCode {
+    let _ = tracing_init();
+    manyhands_basic_nodes::config::quiet_logs();
+    let cli = Cli::parse();
+    let r = match cli.command {
+        Command::Run(a) => run_world(a),
+    };
+    match r {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("world: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn tracing_init() -> Result<()> {
+    Ok(())
+}

@@ -1,0 +1,387 @@
+//! The world process: serves every robot's basic nodes over iceoryx2 and advances the
+//! simulation, in lockstep with the controllers or paced by the wall clock.
+//!
+//! **Lockstep**: each tick the world publishes every robot's sensors, then waits until
+//! every attached controller has answered that tick — and until all of them have seen
+//! the same latest master decision, so a decision made at tick k takes effect for
+//! every robot at tick k+1 — before stepping. The wait is bounded: a controller that
+//! does not answer within `answer_timeout` is *lagging* and not waited for again until
+//! it answers; a dead one (its iceoryx2 node dead) is dropped at once. Runs go as fast
+//! as the controllers allow and are deterministic.
+//!
+//! **Real time**: ticks are paced by the wall clock (times a real-time factor); the
+//! world uses whatever commands have arrived.
+//!
+//! In both, a robot whose controller died, or missed [`HOLD_AFTER_MISSED_TICKS`]
+//! ticks, holds its motors (base stopped, lift and gripper kept): hardware-style
+//! safety. Nothing else in the world stops.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use manyhands_basic_nodes::config::{node, reap_dead_nodes};
+use manyhands_basic_nodes::iceoryx2::prelude::*;
+use manyhands_basic_nodes::payload::{CommandFrame, answer_flags, hold_reason};
+use manyhands_basic_nodes::services::drain;
+use manyhands_basic_nodes::{PortError, RobotNodes};
+use manyhands_shared::keys::{WORLD_NODE, agent_node};
+use serde::Serialize;
+
+use crate::robot::HOLD_AFTER_MISSED_TICKS;
+use crate::sim::{DT_S, World};
+
+/// How the world's clock runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "clock", rename_all = "snake_case")]
+pub enum Clock {
+    /// Advance when every controller has answered.
+    Lockstep,
+    /// Advance with the wall clock times `rtf`.
+    Realtime {
+        /// Simulated seconds per wall second.
+        rtf: f64,
+    },
+}
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunConfig {
+    /// The run's id (iceoryx2 prefix).
+    pub run: String,
+    /// The clock.
+    pub clock: Clock,
+    /// Lockstep: how long to wait for a controller's answer, at most.
+    pub answer_timeout: Duration,
+    /// How long to wait for every robot's controller to be ready before the first tick.
+    pub start_timeout: Duration,
+    /// Stop after this much simulated time.
+    pub max_sim_s: f64,
+}
+
+/// One interval during which a robot's motors held.
+#[derive(Debug, Clone, Serialize)]
+pub struct HoldSpan {
+    /// First tick held.
+    pub from_tick: u64,
+    /// First tick no longer held (None: still held at the end).
+    pub to_tick: Option<u64>,
+    /// Why ([`hold_reason`]).
+    pub reason: &'static str,
+}
+
+/// Per robot, what the world saw of its controller.
+#[derive(Debug, Clone, Serialize)]
+pub struct RobotReport {
+    /// Robot id.
+    pub id: String,
+    /// Commands refused or clamped.
+    pub rejected_commands: u32,
+    /// Ticks without an answer while attached.
+    pub missed_ticks: u64,
+    /// Times the motors held.
+    pub holds: Vec<HoldSpan>,
+}
+
+/// Where the time of a run went.
+#[derive(Debug, Clone, Serialize)]
+pub struct Timing {
+    /// Ticks simulated.
+    pub ticks: u64,
+    /// Wall time of the ticking, seconds.
+    pub wall_s: f64,
+    /// Simulated time, seconds.
+    pub sim_s: f64,
+    /// Ticks per wall second.
+    pub ticks_per_s: f64,
+    /// Simulated seconds per wall second.
+    pub real_time_factor: f64,
+    /// Share of tick time in physics (sensing and stepping).
+    pub physics_share: f64,
+    /// Share of tick time in IPC and waiting for controllers.
+    pub ipc_share: f64,
+}
+
+/// What a run of the world process produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Per robot.
+    pub robots: Vec<RobotReport>,
+    /// Timing.
+    pub timing: Timing,
+    /// Why the run stopped.
+    pub stopped: String,
+}
+
+struct Link {
+    attached: bool,
+    dead: bool,
+    lagging: bool,
+    answered: Option<u64>,
+    seq: u64,
+    flags: u32,
+    missed: u64,
+    pending: Option<CommandFrame>,
+    last_good: u64,
+    holds: Vec<HoldSpan>,
+}
+
+fn reason_name(r: u8) -> &'static str {
+    match r {
+        hold_reason::NO_CONTROLLER => "no controller",
+        hold_reason::CONTROLLER_DEAD => "controller dead",
+        hold_reason::CONTROLLER_SILENT => "controller silent",
+        _ => "none",
+    }
+}
+
+fn set_hold(world: &mut World, links: &mut [Link], i: usize, reason: u8) {
+    let current = world.robots[i].hold;
+    if current == reason {
+        return;
+    }
+    let tick = world.tick;
+    if current != hold_reason::NONE
+        && let Some(h) = links[i].holds.last_mut()
+        && h.to_tick.is_none()
+    {
+        h.to_tick = Some(tick);
+    }
+    if reason != hold_reason::NONE {
+        links[i].holds.push(HoldSpan { from_tick: tick, to_tick: None, reason: reason_name(reason) });
+    }
+    world.set_hold(i, reason);
+}
+
+/// Runs the world until `stop` is set or `max_sim_s` passes.
+pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result<Report, PortError> {
+    let node = node(&cfg.run, WORLD_NODE)?;
+    let nodes: Vec<RobotNodes> = world.robots.iter().map(|r| RobotNodes::open(&node, &r.id)).collect::<Result<_, _>>()?;
+    let mut links: Vec<Link> = world
+        .robots
+        .iter()
+        .map(|_| {
+            Ok(Link {
+                attached: false,
+                dead: false,
+                lagging: false,
+                answered: None,
+                seq: 0,
+                flags: 0,
+                missed: 0,
+                pending: None,
+                last_good: 0,
+                holds: vec![HoldSpan { from_tick: 0, to_tick: None, reason: reason_name(hold_reason::NO_CONTROLLER) }],
+            })
+        })
+        .collect::<Result<_, PortError>>()?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| PortError::Open { what: "waitset".into(), reason: format!("{e:?}") })?;
+    let mut guards = Vec::new();
+    for n in &nodes {
+        guards.push(
+            waitset
+                .attach_notification(n.answered())
+                .map_err(|e| PortError::Open { what: "waitset attach".into(), reason: format!("{e:?}") })?,
+        );
+    }
+    let agent_names: Vec<String> = world.robots.iter().map(|r| agent_node(&r.id)).collect();
+
+    let mut reap_at = Instant::now();
+    // Reads every robot's latest answer and commands; returns whether anything came.
+    let poll = |links: &mut [Link], tick: u64| -> Result<(), PortError> {
+        for (l, n) in links.iter_mut().zip(&nodes) {
+            drain(n.answered())?;
+            let rx = n.receive()?;
+            if let Some(a) = rx.answer {
+                if !l.attached || l.dead {
+                    l.attached = true;
+                    l.dead = false;
+                }
+                l.flags = a.flags;
+                l.seq = l.seq.max(a.decision_seq);
+                if a.stamp.tick == tick {
+                    l.answered = Some(tick);
+                    l.lagging = false;
+                }
+            }
+            if let (Some(b), Some(li), Some(g)) = (rx.base, rx.lift, rx.gripper)
+                && b.stamp.tick == tick
+            {
+                l.pending = Some(CommandFrame { base: b, lift: li, gripper: g });
+            }
+        }
+        Ok(())
+    };
+    let reap = |links: &mut [Link], world: &mut World, force: bool, reap_at: &mut Instant| -> Result<(), PortError> {
+        if !force && reap_at.elapsed() < Duration::from_millis(50) {
+            return Ok(());
+        }
+        *reap_at = Instant::now();
+        for name in reap_dead_nodes(&cfg.run)? {
+            if let Some(i) = agent_names.iter().position(|n| *n == name) {
+                links[i].dead = true;
+                links[i].attached = false;
+                set_hold(world, links, i, hold_reason::CONTROLLER_DEAD);
+            }
+        }
+        Ok(())
+    };
+    let wait = |d: Duration| -> Result<(), PortError> {
+        waitset
+            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, d)
+            .map(|_| ())
+            .map_err(|e| PortError::Io { what: "waitset".into(), reason: format!("{e:?}") })
+    };
+
+    // Start gate: tick 0's sensors until every robot's controller is ready.
+    let gate = Instant::now();
+    loop {
+        let frames = world.sense();
+        for (n, f) in nodes.iter().zip(&frames) {
+            n.publish(f)?;
+        }
+        wait(Duration::from_millis(20))?;
+        poll(&mut links, world.tick)?;
+        let ready = links.iter().all(|l| l.attached && l.flags & (answer_flags::READY | answer_flags::STANDBY) != 0);
+        if ready || stop.load(Ordering::Relaxed) {
+            break;
+        }
+        if gate.elapsed() > cfg.start_timeout {
+            let missing: Vec<&str> = world
+                .robots
+                .iter()
+                .zip(&links)
+                .filter(|(_, l)| !(l.attached && l.flags & (answer_flags::READY | answer_flags::STANDBY) != 0))
+                .map(|(r, _)| r.id.as_str())
+                .collect();
+            return Err(PortError::Io {
+                what: "start".into(),
+                reason: format!("no ready controller within {:?} for: {}", cfg.start_timeout, missing.join(", ")),
+            });
+        }
+    }
+    for i in 0..links.len() {
+        set_hold(world, &mut links, i, hold_reason::NONE);
+    }
+
+    let started = Instant::now();
+    let (mut physics_ns, mut ipc_ns) = (0u128, 0u128);
+    let max_ticks = (cfg.max_sim_s / DT_S as f64).ceil() as u64;
+    let mut stopped = "maximum simulated time reached".to_string();
+    let first_tick = world.tick;
+    while world.tick - first_tick < max_ticks {
+        if stop.load(Ordering::Relaxed) {
+            stopped = "stop requested".into();
+            break;
+        }
+        let tick = world.tick;
+        let t0 = Instant::now();
+        let frames = world.sense();
+        let t1 = Instant::now();
+        for l in links.iter_mut() {
+            l.pending = None;
+        }
+        for (n, f) in nodes.iter().zip(&frames) {
+            n.publish(f)?;
+        }
+        match cfg.clock {
+            Clock::Lockstep => {
+                let deadline = Instant::now() + cfg.answer_timeout;
+                loop {
+                    poll(&mut links, tick)?;
+                    reap(&mut links, world, false, &mut reap_at)?;
+                    let waiting: Vec<&Link> = links.iter().filter(|l| l.attached && !l.dead && !l.lagging).collect();
+                    let all_answered = waiting.iter().all(|l| l.answered == Some(tick));
+                    let max_seq = waiting.iter().map(|l| l.seq).max().unwrap_or(0);
+                    let agreed = waiting.iter().all(|l| l.seq == max_seq);
+                    let awaiting = waiting.iter().any(|l| l.flags & answer_flags::AWAITING != 0);
+                    if all_answered && agreed && !awaiting {
+                        break;
+                    }
+                    if Instant::now() >= deadline {
+                        for l in links.iter_mut() {
+                            if l.attached && !l.dead && l.answered != Some(tick) {
+                                l.lagging = true;
+                            }
+                        }
+                        reap(&mut links, world, true, &mut reap_at)?;
+                        break;
+                    }
+                    if stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    wait(Duration::from_millis(5).min(deadline.saturating_duration_since(Instant::now())))?;
+                }
+            }
+            Clock::Realtime { rtf } => {
+                let due = started + Duration::from_secs_f64((tick - first_tick + 1) as f64 * DT_S as f64 / rtf.max(1e-3));
+                loop {
+                    poll(&mut links, tick)?;
+                    reap(&mut links, world, false, &mut reap_at)?;
+                    let now = Instant::now();
+                    if now >= due || stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    wait((due - now).min(Duration::from_millis(5)))?;
+                }
+            }
+        }
+        let t2 = Instant::now();
+        for i in 0..links.len() {
+            match links[i].pending.take() {
+                Some(c) if !links[i].dead => {
+                    links[i].last_good = tick;
+                    set_hold(world, &mut links, i, hold_reason::NONE);
+                    world.command(i, &c);
+                }
+                _ => {
+                    if links[i].attached && !links[i].dead {
+                        links[i].missed += 1;
+                        if tick.saturating_sub(links[i].last_good) >= HOLD_AFTER_MISSED_TICKS {
+                            set_hold(world, &mut links, i, hold_reason::CONTROLLER_SILENT);
+                        }
+                    }
+                }
+            }
+        }
+        world.step();
+        let t3 = Instant::now();
+        physics_ns += (t1 - t0).as_nanos() + (t3 - t2).as_nanos();
+        ipc_ns += (t2 - t1).as_nanos();
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    let ticks = world.tick - first_tick;
+    let total = (physics_ns + ipc_ns).max(1) as f64;
+    let sim_s = ticks as f64 * DT_S as f64;
+    let end = world.tick;
+    let robots = world
+        .robots
+        .iter()
+        .zip(links.iter_mut())
+        .map(|(r, l)| {
+            for h in &mut l.holds {
+                if h.to_tick.is_none() && r.hold == hold_reason::NONE {
+                    h.to_tick = Some(end);
+                }
+            }
+            RobotReport { id: r.id.clone(), rejected_commands: r.rejected, missed_ticks: l.missed, holds: l.holds.clone() }
+        })
+        .collect();
+    drop(guards);
+    Ok(Report {
+        robots,
+        timing: Timing {
+            ticks,
+            wall_s,
+            sim_s,
+            ticks_per_s: ticks as f64 / wall_s.max(1e-9),
+            real_time_factor: sim_s / wall_s.max(1e-9),
+            physics_share: physics_ns as f64 / total,
+            ipc_share: ipc_ns as f64 / total,
+        },
+        stopped,
+    })
+}
