@@ -6,5 +6,6 @@ pub mod cli;
 pub mod inproc;
 pub mod paper;
 pub mod procs;
+pub mod progress;
 pub mod result;
 pub mod run;

@@ -9,28 +9,24 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use serde_json::{Value, json};
 
-use manyhands_shared::PaperTask;
-use manyhands_shared::program::{FleetProgram, decode_program, encode_program};
+use manyhands_shared::catalog::Catalog;
+use manyhands_shared::program::{FleetProgram, ProgramHash, decode_program, encode_program};
 use manyhands_world::Scene;
 
 use crate::procs::{Proc, free_port};
 use crate::result::from_journal;
 
-/// How to run.
+/// How to run one trial.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
-    /// The paper task (its scene and demonstration).
-    pub task: PaperTask,
-    /// A program to run instead of compiling the synthesised demonstration.
-    pub program: Option<PathBuf>,
-    /// Seed of the synthesised demonstration.
-    pub demo_seed: u64,
-    /// Seed of the world (sensor noise) and, with `perturb`, of the placement.
+    /// The scene, already perturbed if the trial wants it.
+    pub scene: Scene,
+    /// The catalog the world builds its robots from.
+    pub catalog: Catalog,
+    /// The compiled program (a `.fleet` file).
+    pub program_path: PathBuf,
+    /// Seed of the world's sensor noise.
     pub world_seed: u64,
-    /// Perturb the scene (±2 cm, ±3°).
-    pub perturb: bool,
-    /// Include spare robots.
-    pub spares: bool,
     /// The run directory.
     pub out: PathBuf,
     /// Longest wall time for the whole run.
@@ -39,6 +35,8 @@ pub struct RunOptions {
     pub on_loss: String,
     /// Real-time factor (None: lockstep).
     pub realtime: Option<f64>,
+    /// Extra arguments for the master.
+    pub master_args: Vec<String>,
 }
 
 static RUNS: AtomicU32 = AtomicU32::new(0);
@@ -48,13 +46,18 @@ pub fn run_id() -> String {
     format!("{:x}{:x}", std::process::id(), RUNS.fetch_add(1, Ordering::Relaxed))
 }
 
-/// Compiles the paper task's demonstration into `dir/task.fleet`.
-pub fn prepare_program(task: PaperTask, seed: u64, dir: &Path) -> Result<(FleetProgram, PathBuf)> {
-    let program = crate::paper::compile_paper_task(task, seed)?;
-    let (bytes, _) = encode_program(&program);
+/// Writes `program` as `dir/task.fleet`.
+pub fn write_program(program: &FleetProgram, dir: &Path) -> Result<PathBuf> {
+    let (bytes, _) = encode_program(program);
     let path = dir.join("task.fleet");
-    manyhands_shared::fsutil::write_atomic(&path, &bytes)?;
-    Ok((program, path))
+    manyhands_shared::fsutil::write_atomic(&path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(path)
+}
+
+/// Reads and verifies a `.fleet` file.
+pub fn read_program(path: &Path) -> Result<(FleetProgram, ProgramHash)> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    decode_program(&bytes).with_context(|| format!("{} is refused", path.display()))
 }
 
 /// What a run did.
@@ -77,132 +80,170 @@ pub struct Fleet {
     pub world: Proc,
     /// The master.
     pub master: Proc,
-    /// One agent per robot.
+    /// One agent per robot: `(robot id, process)`.
     pub agents: Vec<(String, Proc)>,
     /// The run directory.
     pub dir: PathBuf,
-    /// The scene.
-    pub scene: Scene,
-    /// Args to restart an agent.
+    /// Arguments that start each robot's agent again.
     pub agent_args: Vec<(String, Vec<String>)>,
+    /// Arguments that start the master again (it resumes from its journal).
+    pub master_args: Vec<String>,
+    env: Vec<(String, String)>,
+}
+
+fn strings(items: &[&str]) -> Vec<String> {
+    items.iter().map(|s| s.to_string()).collect()
 }
 
 /// Starts the world, the master and the agents.
-pub fn launch(opts: &RunOptions, program_path: &Path) -> Result<Fleet> {
+pub fn launch(opts: &RunOptions) -> Result<Fleet> {
     let dir = &opts.out;
-    std::fs::create_dir_all(dir.join("logs"))?;
+    std::fs::create_dir_all(dir.join("logs")).with_context(|| format!("cannot create {}", dir.display()))?;
+    let scene_path = dir.join("scene.toml");
+    let catalog_path = dir.join("catalog.toml");
+    manyhands_shared::fsutil::write_atomic(&scene_path, opts.scene.to_toml().as_bytes())?;
+    manyhands_shared::fsutil::write_atomic(&catalog_path, opts.catalog.to_toml().as_bytes())?;
     let run = run_id();
     let port = free_port()?;
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let mut scene = Scene::paper(opts.task, opts.spares);
-    if opts.perturb {
-        scene = scene.perturbed(opts.world_seed, 0.02, 3.0);
-    }
+    let env = vec![
+        ("MANYHANDS_LOG".to_string(), std::env::var("MANYHANDS_LOG").unwrap_or_else(|_| "info,zenoh=warn".into())),
+        ("MANYHANDS_TRACE_DIR".to_string(), dir.join("trace").display().to_string()),
+    ];
+    let env_ref: Vec<(&str, &str)> = env.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
     let log = |n: &str| dir.join("logs").join(format!("{n}.log"));
-    let mut world_args = vec![
-        "run".into(),
-        "--task".into(),
-        opts.task.to_string(),
-        "--run-id".into(),
-        run.clone(),
-        "--out".into(),
-        dir.join("world").display().to_string(),
-        "--seed".into(),
-        opts.world_seed.to_string(),
-    ];
-    if opts.spares {
-        world_args.push("--spares".into());
-    }
-    if opts.perturb {
-        world_args.extend(["--perturb".into(), opts.world_seed.to_string()]);
-    }
+    let mut world_args = strings(&["run", "--run-id", &run, "--seed", &opts.world_seed.to_string()]);
+    world_args.extend(["--scene".into(), scene_path.display().to_string()]);
+    world_args.extend(["--catalog".into(), catalog_path.display().to_string()]);
+    world_args.extend(["--out".into(), dir.join("world").display().to_string()]);
     if let Some(rtf) = opts.realtime {
-        world_args.extend(["--clock".into(), "realtime".into(), "--rtf".into(), rtf.to_string()]);
+        world_args.extend(strings(&["--clock", "realtime", "--rtf", &rtf.to_string()]));
     }
-    let env = [("MANYHANDS_LOG", "info,zenoh=warn")];
-    let world = Proc::spawn("world", "world", &world_args, &log("world"), &env)?;
-    let master_args: Vec<String> = vec![
-        "run".into(),
-        "--fleet".into(),
-        run.clone(),
-        "--listen".into(),
-        endpoint.clone(),
-        "--program".into(),
-        program_path.display().to_string(),
-        "--journal".into(),
-        dir.join("journal.mhj").display().to_string(),
-        "--on-loss".into(),
-        opts.on_loss.clone(),
-    ];
-    let master = Proc::spawn("master", "master", &master_args, &log("master"), &env)?;
+    let world = Proc::spawn("world", "world", &world_args, &log("world"), &env_ref)?;
+    let mut master_args = strings(&["run", "--fleet", &run, "--listen", &endpoint, "--on-loss", &opts.on_loss]);
+    master_args.extend(["--program".into(), opts.program_path.display().to_string()]);
+    master_args.extend(["--journal".into(), dir.join("journal.mhj").display().to_string()]);
+    master_args.extend(opts.master_args.iter().cloned());
+    let master = Proc::spawn("master", "master", &master_args, &log("master"), &env_ref)?;
     let mut agents = Vec::new();
     let mut agent_args = Vec::new();
-    for r in &scene.robot {
-        let args: Vec<String> = vec![
-            "run".into(),
-            "--run-id".into(),
-            run.clone(),
-            "--robot".into(),
-            r.id.clone(),
-            "--type".into(),
-            r.robot_type.clone(),
-            "--connect".into(),
-            endpoint.clone(),
-            "--program".into(),
-            program_path.display().to_string(),
-            "--grasp-height-m".into(),
-            r.grasp_height_m.to_string(),
-        ];
+    for r in &opts.scene.robot {
+        let mut args = strings(&["run", "--run-id", &run, "--robot", &r.id, "--type", &r.robot_type, "--connect", &endpoint]);
+        args.extend(["--program".into(), opts.program_path.display().to_string()]);
+        args.extend(["--grasp-height-m".into(), r.grasp_height_m.to_string()]);
         let name = format!("agent-{}", r.id);
-        agents.push((r.id.clone(), Proc::spawn(&name, "robot-agent", &args, &log(&name), &env)?));
+        agents.push((r.id.clone(), Proc::spawn(&name, "robot-agent", &args, &log(&name), &env_ref)?));
         agent_args.push((r.id.clone(), args));
     }
-    Ok(Fleet { run, endpoint, world, master, agents, dir: dir.clone(), scene, agent_args })
+    Ok(Fleet { run, endpoint, world, master, agents, dir: dir.clone(), agent_args, master_args, env })
 }
 
 impl Fleet {
-    /// Stops everything: agents hold then exit, the world writes its outputs.
+    /// Starts robot `id`'s agent again (after a crash or a kill).
+    pub fn restart_agent(&mut self, id: &str) -> Result<()> {
+        let args = self.agent_args.iter().find(|(r, _)| r == id).map(|(_, a)| a.clone()).context("no such robot")?;
+        let env: Vec<(&str, &str)> = self.env.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+        let name = format!("agent-{id}");
+        let log = self.dir.join("logs").join(format!("{name}.log"));
+        let p = Proc::spawn(&name, "robot-agent", &args, &log, &env)?;
+        if let Some(slot) = self.agents.iter_mut().find(|(r, _)| r == id) {
+            slot.1 = p;
+        }
+        Ok(())
+    }
+
+    /// Starts the master again; it resumes from its journal.
+    pub fn restart_master(&mut self) -> Result<()> {
+        let env: Vec<(&str, &str)> = self.env.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+        let log = self.dir.join("logs").join("master.log");
+        self.master = Proc::spawn("master", "master", &self.master_args, &log, &env)?;
+        Ok(())
+    }
+
+    /// The agent process of robot `id`.
+    pub fn agent(&mut self, id: &str) -> Option<&mut Proc> {
+        self.agents.iter_mut().find(|(r, _)| r == id).map(|(_, p)| p)
+    }
+
+    /// Stops everything: agents hold then exit, the master closes its journal, the
+    /// world writes its outputs.
     pub fn shutdown(&mut self) {
         for (_, a) in &mut self.agents {
             a.stop(Duration::from_secs(5));
         }
         self.master.stop(Duration::from_secs(5));
-        self.world.stop(Duration::from_secs(20));
+        self.world.stop(Duration::from_secs(30));
         let _ = manyhands_basic_nodes::config::remove_run(&self.run);
     }
 }
 
-/// Runs a task end to end and writes `result.json` into the run directory.
-pub fn run(opts: &RunOptions) -> Result<Outcome> {
-    std::fs::create_dir_all(&opts.out).with_context(|| format!("cannot create {}", opts.out.display()))?;
-    let (program, program_path) = match &opts.program {
-        Some(p) => {
-            let bytes = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
-            let (program, _) = decode_program(&bytes).with_context(|| format!("{} is refused", p.display()))?;
-            (program, p.clone())
-        }
-        None => prepare_program(opts.task, opts.demo_seed, &opts.out)?,
-    };
+/// Runs one trial end to end, calling `during` every 10 ms while the master runs
+/// (fault injection, supervision), and writes `result.json` into the run directory.
+pub fn run_with(opts: &RunOptions, mut during: impl FnMut(&mut Fleet, Duration) -> Result<()>) -> Result<Outcome> {
+    let (program, hash) = read_program(&opts.program_path)?;
     let started = Instant::now();
-    let mut fleet = launch(opts, &program_path)?;
-    // The run is over when the master exits (it stops the agents when done).
-    let master_status = fleet.master.wait(opts.timeout);
-    let timed_out = master_status.is_none();
+    let mut fleet = launch(opts)?;
+    let deadline = started + opts.timeout;
+    let mut master_status = None;
+    let mut failure = None;
+    while Instant::now() < deadline {
+        if let Some(s) = fleet.master.poll() {
+            master_status = Some(s);
+            break;
+        }
+        if let Some(s) = fleet.world.poll()
+            && !s.success()
+        {
+            failure = Some(format!("the world exited with {s}; see {}", fleet.world.log.display()));
+            break;
+        }
+        if let Err(e) = during(&mut fleet, started.elapsed()) {
+            failure = Some(format!("{e:#}"));
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let timed_out = master_status.is_none() && failure.is_none();
     fleet.shutdown();
     let wall_s = started.elapsed().as_secs_f64();
+    let result = assemble_result(opts, &fleet, &program, &hash, master_status.and_then(|s| s.code()), timed_out, wall_s);
+    manyhands_shared::fsutil::write_atomic(&opts.out.join("result.json"), serde_json::to_string_pretty(&result)?.as_bytes())?;
+    if let Some(f) = failure {
+        bail!("{f}");
+    }
+    if timed_out {
+        bail!("the run did not finish within {:?}; see {}", opts.timeout, opts.out.join("logs").display());
+    }
+    let success = result["success"].as_bool().unwrap_or(false);
+    Ok(Outcome { result, success })
+}
+
+/// Runs one trial end to end.
+pub fn run(opts: &RunOptions) -> Result<Outcome> {
+    run_with(opts, |_, _| Ok(()))
+}
+
+fn assemble_result(opts: &RunOptions, fleet: &Fleet, program: &FleetProgram, hash: &ProgramHash, master_exit: Option<i32>, timed_out: bool, wall_s: f64) -> Value {
     let world: Value = std::fs::read(opts.out.join("world").join("world-result.json"))
         .ok()
         .and_then(|b| serde_json::from_slice(&b).ok())
         .unwrap_or(json!({"error": "the world wrote no result"}));
-    let journal = from_journal(&opts.out.join("journal.mhj"), &program).unwrap_or_default();
-    let success = world["success"].as_bool().unwrap_or(false) && journal.closed.as_ref().is_some_and(|c| c.0);
-    let result = json!({
-        "task": opts.task,
+    let journal = from_journal(&opts.out.join("journal.mhj"), program);
+    let (journal, journal_error) = match journal {
+        Ok(j) => (j, None),
+        Err(e) => (Default::default(), Some(format!("{e:#}"))),
+    };
+    let completed = journal.closed.as_ref().map(|c| c.0);
+    let success = world["success"].as_bool().unwrap_or(false) && completed == Some(true);
+    json!({
+        "task": program.task,
+        "program_hash": hash.to_hex(),
         "run_id": fleet.run,
         "success": success,
         "world_success": world["success"],
-        "program_completed": journal.closed.as_ref().map(|c| c.0),
-        "master_exit": master_status.and_then(|s| s.code()),
+        "program_completed": completed,
+        "closed_reason": journal.closed.as_ref().map(|c| c.1.clone()),
+        "master_exit": master_exit,
         "timed_out": timed_out,
         "sim_time_s": world["timing"]["sim_s"],
         "wall_time_s": wall_s,
@@ -211,12 +252,7 @@ pub fn run(opts: &RunOptions) -> Result<Outcome> {
         "authorizations": journal.authorizations,
         "holds": journal.holds,
         "faults": journal.faults,
-        "journal": {"records": journal.records, "sequence_ok": journal.sequence_ok, "closed": journal.closed},
+        "journal": {"records": journal.records, "sequence_ok": journal.sequence_ok, "closed": journal.closed, "error": journal_error},
         "world": world,
-    });
-    manyhands_shared::fsutil::write_atomic(&opts.out.join("result.json"), serde_json::to_string_pretty(&result)?.as_bytes())?;
-    if timed_out {
-        bail!("the run did not finish within {:?}; see {}", opts.timeout, opts.out.join("logs").display());
-    }
-    Ok(Outcome { result, success })
+    })
 }

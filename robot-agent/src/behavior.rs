@@ -104,6 +104,8 @@ pub struct StateRun {
     site: Site,
     step: usize,
     baseline: Option<Baseline>,
+    /// For `stalled` events: the value the sensor is staying near, and since when.
+    still: Option<(f64, u64)>,
     done: bool,
 }
 
@@ -114,13 +116,13 @@ fn sensor(f: &SensorFrame, s: Sensor) -> f64 {
 impl StateRun {
     /// Starts `state` at its first step.
     pub fn new(state: RobotState, site: Site) -> StateRun {
-        StateRun { state, site, step: 0, baseline: None, done: false }
+        StateRun { state, site, step: 0, baseline: None, still: None, done: false }
     }
 
     /// Resumes `state` at `step` with a known baseline (after a restart).
     pub fn resume(state: RobotState, site: Site, step: usize, baseline: Option<Baseline>) -> StateRun {
         let n = state.steps.len();
-        StateRun { state, site, step: step.min(n), baseline, done: step >= n }
+        StateRun { state, site, step: step.min(n), baseline, still: None, done: step >= n }
     }
 
     /// The state.
@@ -153,7 +155,7 @@ impl StateRun {
         })
     }
 
-    fn fired(&self, f: &SensorFrame, until: &StopEvent, actions: &[Action], base: &Baseline) -> bool {
+    fn fired(&mut self, f: &SensorFrame, until: &StopEvent, actions: &[Action], base: &Baseline) -> bool {
         match until {
             StopEvent::Contact => f.contact.touching == 1,
             StopEvent::Value { sensor: s, cmp, value } => match cmp {
@@ -171,6 +173,22 @@ impl StateRun {
             StopEvent::Distance { metres } => f.range.distance_m <= *metres,
             StopEvent::Reached => self.reached(f, actions),
             StopEvent::Timeout { ms } => f.stamp().time_ns.saturating_sub(base.time_ns) >= *ms as u64 * 1_000_000,
+            StopEvent::Stalled { sensor: s, within, ms } => {
+                let (v, now) = (sensor(f, *s), f.stamp().time_ns);
+                match self.still {
+                    Some((v0, _)) if (v - v0).abs() > *within as f64 => {
+                        self.still = Some((v, now));
+                        false
+                    }
+                    Some((_, since)) => now.saturating_sub(since) >= *ms as u64 * 1_000_000,
+                    None => {
+                        self.still = Some((v, now));
+                        false
+                    }
+                }
+            }
+            // Every event is evaluated (a `stalled` one keeps watching).
+            StopEvent::AnyOf { events } => events.iter().fold(false, |any, e| self.fired(f, e, actions, base) | any),
         }
     }
 
@@ -225,6 +243,7 @@ impl StateRun {
             let idx = self.step;
             self.step += 1;
             self.baseline = None;
+            self.still = None;
             if self.step >= self.state.steps.len() {
                 self.done = true;
                 return (StateRun::hold(stamp), Progress::StateDone);

@@ -169,6 +169,34 @@ pub enum StopEvent {
         /// Duration, milliseconds.
         ms: u32,
     },
+    /// A sensor has stayed within `within` of one value for `ms`: what it drives has
+    /// stopped moving (a rise blocked by the object's own geometry).
+    Stalled {
+        /// Which sensor.
+        sensor: Sensor,
+        /// Band, in the sensor's unit.
+        within: f32,
+        /// How long, milliseconds.
+        ms: u32,
+    },
+    /// Any of these events (the first to fire ends the step).
+    AnyOf {
+        /// The events.
+        events: Vec<StopEvent>,
+    },
+}
+
+impl StopEvent {
+    /// The sensors the event watches (none for contact, reached and timeout).
+    pub fn sensors(&self) -> Vec<Sensor> {
+        match self {
+            StopEvent::Value { sensor, .. } | StopEvent::Changed { sensor, .. } | StopEvent::Stalled { sensor, .. } => vec![*sensor],
+            StopEvent::ForceAbove { .. } | StopEvent::ForceBelow { .. } => vec![Sensor::JawForce],
+            StopEvent::Distance { .. } => vec![Sensor::Distance],
+            StopEvent::Contact | StopEvent::Reached | StopEvent::Timeout { .. } => Vec::new(),
+            StopEvent::AnyOf { events } => events.iter().flat_map(StopEvent::sensors).collect(),
+        }
+    }
 }
 
 /// One step of a state: actions run together until the stop event; steps run in

@@ -41,6 +41,8 @@ pub fn event_summary(e: &StopEvent) -> String {
         StopEvent::ForceBelow { newtons } => format!("force ≤ {newtons:.0} N"),
         StopEvent::Distance { metres } => format!("distance ≤ {metres:.2} m"),
         StopEvent::Timeout { ms } => format!("after {:.1} s", *ms as f64 / 1000.0),
+        StopEvent::Stalled { sensor, within, ms } => format!("{sensor:?} still ±{within:.3} for {:.1} s", *ms as f64 / 1000.0),
+        StopEvent::AnyOf { events } => events.iter().map(event_summary).collect::<Vec<_>>().join(" or "),
     }
 }
 

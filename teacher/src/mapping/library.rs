@@ -2,7 +2,7 @@
 //! and which sensors its stop events can watch.
 
 use manyhands_shared::catalog::RobotType;
-use manyhands_shared::program::{Action, Sensor, StopEvent};
+use manyhands_shared::program::{Action, Sensor};
 
 /// The behaviors a type offers, by library name.
 pub fn behaviors(t: &RobotType) -> Vec<&'static str> {
@@ -31,14 +31,4 @@ pub fn sensors(t: &RobotType) -> Vec<Sensor> {
 /// Whether `t` can perform `a`.
 pub fn supports(t: &RobotType, a: &Action) -> bool {
     behaviors(t).contains(&a.name())
-}
-
-/// The sensor an event watches, if any.
-pub fn sensor_of(e: &StopEvent) -> Option<Sensor> {
-    match e {
-        StopEvent::Value { sensor, .. } | StopEvent::Changed { sensor, .. } => Some(*sensor),
-        StopEvent::ForceAbove { .. } | StopEvent::ForceBelow { .. } => Some(Sensor::JawForce),
-        StopEvent::Distance { .. } => Some(Sensor::Distance),
-        StopEvent::Contact | StopEvent::Reached | StopEvent::Timeout { .. } => None,
-    }
 }

@@ -154,16 +154,22 @@ pub fn map(
                 });
             }
         }
+        let mut previous = None;
         for f in &feats {
             let p = primitive_of(f, forward);
             let demo_ms = f.end_ms - f.start_ms;
+            let steps = match (previous, p) {
+                (Some(Primitive::Flip { .. }), Primitive::Release) => templates::release_after_flip(t, demo_ms),
+                _ => templates::steps_for(p, t, demo_ms),
+            };
+            previous = Some(p);
             let (expected_ms, deadline_ms) = templates::timing(demo_ms);
             planned.push(PlannedState {
                 name: unique(&mut names, &f.name),
                 origin: Some(StateOrigin { hand: f.hand, name: f.name.clone(), start_ms: f.start_ms, end_ms: f.end_ms }),
                 origin_index: file_index(f),
                 primitive: Some(p),
-                steps: templates::steps_for(p, t, demo_ms),
+                steps,
                 from: StepsFrom::Template,
                 expected_ms,
                 deadline_ms,
@@ -220,9 +226,7 @@ fn apply_overrides(m: &mut Mapping, file: &MappingFile, origin: &str, catalog: &
                     ));
                 }
             }
-            if let Some(sensor) = library::sensor_of(&s.until)
-                && !library::sensors(t).contains(&sensor)
-            {
+            if let Some(sensor) = s.until.sensors().into_iter().find(|x| !library::sensors(t).contains(x)) {
                 return Err(invalid(format!("state[{k}].step[{j}].until"), format!("{} ({}) has no {sensor:?} sensor", o.robot, t.name)));
             }
             steps.push(Step { priority: j as u8, actions: s.actions.clone(), until: s.until.clone(), timeout_ms: s.timeout_ms.unwrap_or(state.deadline_ms) });

@@ -8,7 +8,7 @@
 //! | grasp | close the jaws with the tool's full force (until the jaw force reaches 90 % of it) |
 //! | hold | hold (for the demonstrated time, scaled) |
 //! | lift | lift up (until it has risen by the demonstrated height); when the hand also moved along the robot's axis, the base drives that way in proportion and follows the object's pull |
-//! | flip | lift up, the base following the object's pull (until it has risen by the demonstrated height), then creep forward until the object pulls the tool forward (it tipped past its balance point) |
+//! | flip | lift up, the base following the object's pull (until it has risen by the demonstrated height, or the lift stalls at the top of the object's arc), then creep forward a short push (until the base has travelled 10 cm) so the object passes its balance point |
 //! | lower | lift down (until it has fallen by the demonstrated height) |
 //! | move | move forward or backward (until the base has travelled the demonstrated distance) |
 //! | release | open the jaws (until reached) |
@@ -18,7 +18,7 @@
 //! safely. Every step times out at the state's deadline.
 
 use manyhands_shared::catalog::RobotType;
-use manyhands_shared::program::{Action, Cmp, LiftTarget, Sensor, Step, StopEvent};
+use manyhands_shared::program::{Action, LiftTarget, Sensor, Step, StopEvent};
 
 use super::primitive::Primitive;
 
@@ -33,10 +33,25 @@ pub const LIFT_MPS: (f64, f64) = (0.02, 0.08);
 /// Slowest and fastest base speeds while carrying, m/s.
 pub const CARRY_MPS: (f64, f64) = (0.03, 0.15);
 
-/// After raising the edge, a flip creeps forward, pushing the object past its
-/// balance point (a person's hand gives it that last push), until the object pulls
-/// the tool forward by this much: it is falling over, away from the robot. Newtons.
-pub const TIPPED_LOAD_N: f32 = 3.0;
+/// After raising the edge, a flip creeps forward this far, pushing the object past
+/// its balance point (a person's hand gives it that last push). Metres; up to 5 cm
+/// of it go into the compliant wrist. A robot cannot see the object's tilt, and the
+/// wrist load does not tell reliably when it tipped (a gripped object that tips
+/// hangs from the jaws and loads them barely a newton), so the push is a fixed,
+/// short distance: harmless when the lift already tipped it, enough when the lift
+/// stopped just short.
+pub const TIP_PUSH_M: f32 = 0.10;
+
+/// A flip's rise also ends when the lift has stayed within this band for
+/// [`FLIP_STALL_MS`]: the edge is at the top of its arc (the object stands on its
+/// far edge and the lift cannot carry all of it). Metres.
+pub const FLIP_STALL_M: f32 = 0.003;
+/// See [`FLIP_STALL_M`], milliseconds.
+pub const FLIP_STALL_MS: u32 = 1500;
+/// Backing off after a release, metres.
+pub const BACK_OFF_M: f32 = 0.08;
+/// How far a release after a flip may lower the object before opening, metres.
+pub const SET_DOWN_M: f32 = 0.05;
 
 /// Expected duration and deadline of a state, ms of robot time.
 pub fn timing(demo_ms: f64) -> (u32, u32) {
@@ -89,13 +104,20 @@ pub fn steps_for(p: Primitive, t: &RobotType, demo_ms: f64) -> Vec<Step> {
             step(
                 0,
                 vec![Action::Lift { speed_mps: speed(dz, LIFT_MPS), comply: true }],
-                StopEvent::Changed { sensor: Sensor::LiftHeight, by: dz.min(t.lift_travel_m()) as f32 },
+                // The object turns about its far edge: the grasped edge cannot rise
+                // beyond the top of that arc, however high the hand went.
+                StopEvent::AnyOf {
+                    events: vec![
+                        StopEvent::Changed { sensor: Sensor::LiftHeight, by: dz.min(t.lift_travel_m()) as f32 },
+                        StopEvent::Stalled { sensor: Sensor::LiftHeight, within: FLIP_STALL_M, ms: FLIP_STALL_MS },
+                    ],
+                },
                 deadline,
             ),
             step(
                 1,
                 vec![Action::Drive { speed_mps: CREEP_MPS }],
-                StopEvent::Value { sensor: Sensor::Load, cmp: Cmp::AtLeast, value: TIPPED_LOAD_N },
+                StopEvent::Changed { sensor: Sensor::Travelled, by: TIP_PUSH_M },
                 deadline,
             ),
         ],
@@ -116,6 +138,35 @@ pub fn steps_for(p: Primitive, t: &RobotType, demo_ms: f64) -> Vec<Step> {
         }
         Primitive::Release => vec![step(0, vec![Action::OpenGripper { opening_m: open }], StopEvent::Reached, deadline)],
     }
+}
+
+/// A release after a flip: set the object down first — lower slowly until the lift
+/// stalls (the object stands on the floor) or has come down [`SET_DOWN_M`] — since
+/// a flipped object hangs from the jaws a little above the floor and would catch on
+/// them; then open the jaws and back off.
+pub fn release_after_flip(t: &RobotType, demo_ms: f64) -> Vec<Step> {
+    let (_, deadline) = timing(demo_ms);
+    let mut v = Vec::new();
+    if t.has_lift() {
+        v.push(step(
+            0,
+            vec![Action::Lift { speed_mps: -LIFT_MPS.0 as f32, comply: false }],
+            StopEvent::AnyOf {
+                events: vec![
+                    StopEvent::Changed { sensor: Sensor::LiftHeight, by: -SET_DOWN_M },
+                    StopEvent::Stalled { sensor: Sensor::LiftHeight, within: FLIP_STALL_M, ms: 1000 },
+                ],
+            },
+            deadline,
+        ));
+    }
+    let mut open = steps_for(Primitive::Release, t, demo_ms);
+    open[0].priority = 1;
+    v.extend(open);
+    if t.mobile {
+        v.push(step(2, vec![Action::Drive { speed_mps: -CREEP_MPS }], StopEvent::Changed { sensor: Sensor::Travelled, by: BACK_OFF_M }, deadline));
+    }
+    v
 }
 
 /// The states a support robot performs (rule 8): approach the object, grasp it,
