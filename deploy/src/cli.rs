@@ -196,7 +196,7 @@ fn run_task(a: RunArgs) -> Result<ExitCode> {
         Ok(t) => {
             let demo = dir.join("demo");
             crate::paper::synthesize_into(t, a.seed, &demo)?;
-            let program = crate::paper::compile_demo_dir(&demo, &catalog)?;
+            let program = crate::paper::compile_demo_dir(&demo, t.as_str(), &catalog)?;
             let scene = load_scene(a.scene.as_deref().unwrap_or(t.as_str()), a.spares, &catalog)?;
             (program, scene)
         }
@@ -205,7 +205,8 @@ fn run_task(a: RunArgs) -> Result<ExitCode> {
             if !demo.is_dir() {
                 anyhow::bail!("{}: not a paper task (task1 … task4) and not a demonstration directory", a.task);
             }
-            let program = crate::paper::compile_demo_dir(&demo, &catalog)?;
+            let name = demo.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "demonstration".into());
+            let program = crate::paper::compile_demo_dir(&demo, &name, &catalog)?;
             let spec = match &a.scene {
                 Some(s) => s.clone(),
                 None if demo.join("scene.toml").exists() => demo.join("scene.toml").display().to_string(),

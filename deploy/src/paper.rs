@@ -60,11 +60,10 @@ pub fn synthesize_into(task: PaperTask, seed: u64, dir: &Path) -> Result<()> {
 
 /// Loads and compiles the demonstration in `dir` (glove.csv, optional frames.csv,
 /// states.toml with both answers).
-pub fn compile_demo_dir(dir: &Path, catalog: &Catalog) -> Result<FleetProgram> {
+pub fn compile_demo_dir(dir: &Path, name: &str, catalog: &Catalog) -> Result<FleetProgram> {
     let files = files_in(dir);
     let demo = load_demo(&files.glove, files.frames.exists().then_some(files.frames.as_path()))?;
     let states = load_states(&files.states)?;
     validate_states(&states, &demo.data, &files.states.display().to_string())?;
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "demonstration".into());
-    compile_teaching(&name, &demo.data, &states, catalog)
+    compile_teaching(name, &demo.data, &states, catalog)
 }

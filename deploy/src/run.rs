@@ -172,7 +172,11 @@ impl Fleet {
             a.stop(Duration::from_secs(5));
         }
         self.master.stop(Duration::from_secs(5));
-        self.world.stop(Duration::from_secs(30));
+        // The world ends by itself once every controller has finished; give it time
+        // to write its outputs before asking.
+        if self.world.wait(Duration::from_secs(10)).is_none() {
+            self.world.stop(Duration::from_secs(30));
+        }
         let _ = manyhands_basic_nodes::config::remove_run(&self.run);
     }
 }

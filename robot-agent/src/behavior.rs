@@ -15,7 +15,7 @@ use manyhands_basic_nodes::payload::{
 use manyhands_shared::program::{Action, Cmp, LiftTarget, RobotState, Sensor, StopEvent};
 
 /// Base speed per newton of forward load while complying, (m/s)/N.
-pub const ADMITTANCE_MPS_PER_N: f32 = 0.04;
+pub const ADMITTANCE_MPS_PER_N: f32 = 0.08;
 /// Loads below this are ignored while complying, newtons (sensor noise).
 pub const ADMITTANCE_DEADBAND_N: f32 = 0.4;
 /// Fastest complying base speed, m/s.

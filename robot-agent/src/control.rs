@@ -354,6 +354,9 @@ impl Control {
             if self.awaiting.is_some() && self.master_ok() {
                 flags |= answer_flags::AWAITING;
             }
+            if self.ending.is_some() {
+                flags |= answer_flags::DONE;
+            }
             Answer { stamp: self.last_stamp, decision_seq: self.decision_seq, flags, pid: std::process::id() }
         })
     }
@@ -416,6 +419,10 @@ pub fn run(
             return Ok(Ending::Interrupted);
         }
         if let Some(e) = control.ending() {
+            // Tell the world this controller is done, so it can end the run.
+            if let Some(a) = control.reanswer() {
+                nodes.answer_only(a)?;
+            }
             return Ok(e.clone());
         }
         // Until the master has taken us in, say who we are now and then.

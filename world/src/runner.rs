@@ -277,6 +277,13 @@ pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result
             stopped = "stop requested".into();
             break;
         }
+        // The run is over once a controller says so and every other has too, or is gone.
+        if links.iter().any(|l| l.flags & answer_flags::DONE != 0)
+            && links.iter().all(|l| l.flags & answer_flags::DONE != 0 || l.dead || !l.attached)
+        {
+            stopped = "every controller finished".into();
+            break;
+        }
         let tick = world.tick;
         let t0 = Instant::now();
         let frames = world.sense();

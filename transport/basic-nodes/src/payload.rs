@@ -219,6 +219,8 @@ pub mod answer_flags {
     pub const AWAITING: u32 = 2;
     /// The controller is a spare, standing by.
     pub const STANDBY: u32 = 4;
+    /// The controller's run is over (the master stopped it); it leaves next.
+    pub const DONE: u32 = 8;
 }
 
 /// A controller's answer to one tick: its commands for the tick are out.
