@@ -60,6 +60,13 @@ struct RunArgs {
     /// Longest wall time of one trial, seconds.
     #[arg(long, default_value_t = 300.0)]
     timeout_s: f64,
+    /// The run's id (zenoh keys, iceoryx2 prefix); generated when absent. Trials
+    /// append `-K`.
+    #[arg(long)]
+    run_id: Option<String>,
+    /// The master's port on 127.0.0.1 (a free one when absent). Trial K uses PORT+K.
+    #[arg(long)]
+    port: Option<u16>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -186,6 +193,9 @@ fn load_scene(spec: &str, spares: bool, catalog: &Catalog) -> Result<Scene> {
 }
 
 fn run_task(a: RunArgs) -> Result<ExitCode> {
+    if let Some(id) = &a.run_id {
+        manyhands_shared::keys::check_name("--run-id", id).map_err(anyhow::Error::msg)?;
+    }
     let dir = run_dir(a.out.clone(), &a.task, a.seed)?;
     let catalog = match &a.catalog {
         Some(p) => Catalog::load(p)?,
@@ -227,6 +237,8 @@ fn run_task(a: RunArgs) -> Result<ExitCode> {
         on_loss: a.on_loss.clone(),
         realtime: a.realtime,
         master_args: Vec::new(),
+        run_id: a.run_id.clone(),
+        port: a.port,
     };
     let Some(trials) = a.trials else {
         let o = crate::run::run(&base)?;
@@ -245,6 +257,8 @@ fn run_task(a: RunArgs) -> Result<ExitCode> {
             scene: scene.perturbed(k, 0.02, 3.0),
             world_seed: k,
             out: dir.join(format!("trial-{k}")),
+            run_id: a.run_id.as_ref().map(|r| format!("{r}-{k}")),
+            port: a.port.map(|p| p.saturating_add(k as u16)),
             ..base.clone()
         };
         let (success, note) = match crate::run::run(&opts) {

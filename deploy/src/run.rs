@@ -37,6 +37,11 @@ pub struct RunOptions {
     pub realtime: Option<f64>,
     /// Extra arguments for the master.
     pub master_args: Vec<String>,
+    /// The run's id (zenoh fleet id, iceoryx2 prefix); unique on this machine when
+    /// absent.
+    pub run_id: Option<String>,
+    /// The master's port on 127.0.0.1; a free one when absent.
+    pub port: Option<u16>,
 }
 
 static RUNS: AtomicU32 = AtomicU32::new(0);
@@ -103,8 +108,15 @@ pub fn launch(opts: &RunOptions) -> Result<Fleet> {
     let catalog_path = dir.join("catalog.toml");
     manyhands_shared::fsutil::write_atomic(&scene_path, opts.scene.to_toml().as_bytes())?;
     manyhands_shared::fsutil::write_atomic(&catalog_path, opts.catalog.to_toml().as_bytes())?;
-    let run = run_id();
-    let port = free_port()?;
+    let run = opts.run_id.clone().unwrap_or_else(run_id);
+    let port = match opts.port {
+        Some(p) => {
+            // Refuse a taken port before anything starts.
+            std::net::TcpListener::bind(("127.0.0.1", p)).with_context(|| format!("port {p} on 127.0.0.1 is not free"))?;
+            p
+        }
+        None => free_port()?,
+    };
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let env = vec![
         ("MANYHANDS_LOG".to_string(), std::env::var("MANYHANDS_LOG").unwrap_or_else(|_| "info,zenoh=warn".into())),

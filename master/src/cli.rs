@@ -92,6 +92,7 @@ enum Command {
 }
 
 fn run_master(a: RunArgs) -> Result<ExitCode> {
+    manyhands_shared::keys::check_name("--fleet", &a.fleet).map_err(anyhow::Error::msg)?;
     let role = if a.router {
         Role::Router { listen: a.listen.clone() }
     } else if !a.connect.is_empty() {

@@ -30,6 +30,8 @@ pub struct RobotInfo {
     pub decision_seq: u64,
     /// Whether the master counts it as lost.
     pub lost: bool,
+    /// What its agent says it has refused (from its heartbeats).
+    pub refused: manyhands_shared::protocol::RefusedCounts,
 }
 
 impl RobotInfo {
@@ -46,6 +48,7 @@ impl RobotInfo {
             holding: false,
             decision_seq: 0,
             lost: false,
+            refused: Default::default(),
         }
     }
 }

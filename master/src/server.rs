@@ -331,6 +331,7 @@ impl Master {
         r.last_heartbeat = Some(Instant::now());
         r.holding = h.holding;
         r.decision_seq = h.decision_seq;
+        r.refused = h.refused;
     }
 
     /// Runs until the run is over; then keeps answering status for `linger`.
@@ -412,6 +413,7 @@ impl Master {
         let info = self.registry.entry(&r.robot, &rtype);
         if r.incarnation < info.incarnation || (r.incarnation == info.incarnation && r.seq <= info.report_seq) {
             self.refused.stale += 1;
+            tracing::warn!(robot = %r.robot, seq = r.seq, incarnation = r.incarnation, "refused a stale report");
             return Ok(());
         }
         let rejoined = r.incarnation > info.incarnation && info.incarnation != 0;

@@ -45,6 +45,7 @@ pub fn json(m: &Master) -> Value {
             "last_report_s": info.and_then(|r| ago(r.last_report)),
             "last_heartbeat_s": info.and_then(|r| ago(r.last_heartbeat)),
             "incarnation": info.map(|r| r.incarnation),
+            "refused": info.map(|r| r.refused),
         }));
     }
     for (id, r) in &m.registry.robots {

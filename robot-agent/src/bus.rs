@@ -14,7 +14,7 @@ use manyhands_fleet_bus::zenoh::{Session, Wait};
 use manyhands_fleet_bus::{LEASE_MS, Role, open};
 use manyhands_shared::keys::FleetKeys;
 use manyhands_shared::program::ProgramHash;
-use manyhands_shared::protocol::{Decision, Heartbeat, Kind, MasterBeat, Report, decode, encode};
+use manyhands_shared::protocol::{Decision, Heartbeat, Kind, MasterBeat, RefusedCounts, Report, decode, encode};
 
 /// Something from the bus for the control loop.
 #[derive(Debug, Clone)]
@@ -38,6 +38,8 @@ pub struct Shared {
     pub tick: AtomicU64,
     /// Whether the robot is held.
     pub holding: AtomicBool,
+    /// What the agent has refused so far.
+    pub refused: std::sync::Mutex<RefusedCounts>,
     /// Stop everything (set by SIGTERM/SIGINT too).
     pub stop: Arc<AtomicBool>,
 }
@@ -158,6 +160,7 @@ pub fn connect(
                 decision_seq: shared.decision_seq.load(Ordering::Relaxed),
                 tick: shared.tick.load(Ordering::Relaxed),
                 holding: shared.holding.load(Ordering::Relaxed),
+                refused: shared.refused.lock().map(|r| *r).unwrap_or_default(),
             };
             let _ = hb_session.put(&hb_key, encode(Kind::Heartbeat, &hb)).wait();
             std::thread::sleep(Duration::from_millis(100));

@@ -95,6 +95,8 @@ fn incarnation() -> u64 {
 }
 
 fn run_agent(a: RunArgs) -> Result<ExitCode> {
+    manyhands_shared::keys::check_name("--run-id", &a.run_id).map_err(anyhow::Error::msg)?;
+    manyhands_shared::keys::check_name("--robot", &a.robot).map_err(anyhow::Error::msg)?;
     let shared = Arc::new(Shared::default());
     crate::signals::install(shared.stop.clone())?;
     let fleet = a.fleet.clone().unwrap_or_else(|| a.run_id.clone());
@@ -168,7 +170,7 @@ fn serve(
     tracing::info!(robot = %a.robot, slot = ?control.slot(), program = %hash.short(), "agent running");
     let ending = run(&iox, &nodes, &bus, &inbox, &mut control, &shared, &a.robot, &a.robot_type)?;
     shared.stop.store(true, Ordering::Relaxed);
-    tracing::info!(robot = %a.robot, ?ending, garbage = control.garbage(), stale = control.stale_decisions, "agent ending");
+    tracing::info!(robot = %a.robot, ?ending, refused = ?control.refused(), "agent ending");
     // Hold the robot on the way out: one last hold command is the motors' default.
     drop(nodes);
     drop(iox);

@@ -18,7 +18,7 @@ use manyhands_basic_nodes::services::drain;
 use manyhands_basic_nodes::wake::wake_listener;
 use manyhands_basic_nodes::{ControllerNodes, PortError};
 use manyhands_shared::program::{FleetProgram, ProgramHash};
-use manyhands_shared::protocol::{DecisionKind, Report, ReportKind, StepBaseline};
+use manyhands_shared::protocol::{DecisionKind, RefusedCounts, Report, ReportKind, StepBaseline};
 
 use crate::behavior::{Baseline, Progress, Site, StateRun};
 use crate::bus::{Bus, Inbound, Shared};
@@ -96,9 +96,7 @@ pub struct Control {
     caught_up_pending: Option<u16>,
     answered_tick: Option<u64>,
     last_stamp: manyhands_basic_nodes::payload::Stamp,
-    garbage: u64,
-    /// Counters for the logs.
-    pub stale_decisions: u64,
+    refused: RefusedCounts,
     ending: Option<Ending>,
 }
 
@@ -127,8 +125,7 @@ impl Control {
             caught_up_pending: None,
             answered_tick: None,
             last_stamp: Default::default(),
-            garbage: 0,
-            stale_decisions: 0,
+            refused: RefusedCounts::default(),
             ending: None,
         }
     }
@@ -182,17 +179,18 @@ impl Control {
                 }
             }
             Inbound::Garbage(what) => {
-                self.garbage += 1;
+                self.refused.garbage += 1;
                 tracing::warn!(robot = %self.robot, %what, "ignored a malformed message");
             }
             Inbound::Decision(d) => {
                 if d.program != self.hash {
-                    self.garbage += 1;
+                    self.refused.foreign += 1;
                     tracing::warn!(robot = %self.robot, seq = d.seq, "ignored a decision for another program");
                     return;
                 }
                 if d.seq <= self.decision_seq && self.decision_seq != 0 {
-                    self.stale_decisions += 1;
+                    self.refused.stale += 1;
+                    tracing::warn!(robot = %self.robot, seq = d.seq, latest = self.decision_seq, "ignored a stale decision");
                     return;
                 }
                 self.last_master = Instant::now();
@@ -371,9 +369,9 @@ impl Control {
         self.slot
     }
 
-    /// Messages that did not decode or were for another program.
-    pub fn garbage(&self) -> u64 {
-        self.garbage
+    /// What the agent has refused so far.
+    pub fn refused(&self) -> RefusedCounts {
+        self.refused
     }
 
     /// Why the loop should end, if it should.
@@ -448,5 +446,8 @@ pub fn run(
         shared.decision_seq.store(control.decision_seq(), Ordering::Relaxed);
         shared.tick.store(tick, Ordering::Relaxed);
         shared.holding.store(control.holding(), Ordering::Relaxed);
+        if let Ok(mut r) = shared.refused.lock() {
+            *r = control.refused();
+        }
     }
 }

@@ -19,6 +19,18 @@
 //! the iceoryx2 configuration: `robot/R/<node>` for each sensor and motor node, and
 //! `robot/R/tick`, `robot/R/answer`, `robot/R/wake` for the events.
 
+/// Checks a name that becomes part of a key or a service name (a run id, a fleet
+/// id, a robot id): 1 to 48 letters, digits, `-` or `_`.
+pub fn check_name(what: &str, name: &str) -> Result<(), String> {
+    if name.is_empty() || name.len() > 48 {
+        return Err(format!("{what} {name:?} must have 1 to 48 characters"));
+    }
+    if let Some(c) = name.chars().find(|c| !(c.is_ascii_alphanumeric() || *c == '-' || *c == '_')) {
+        return Err(format!("{what} {name:?} has {c:?}; use letters, digits, '-' and '_'"));
+    }
+    Ok(())
+}
+
 /// The fleet's zenoh keys.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FleetKeys {

@@ -135,3 +135,73 @@ pub fn teacher(args: &[&str]) -> Output {
         Duration::from_secs(60),
     )
 }
+
+/// Runs `fleet ARGS...` with a bound.
+pub fn fleet(args: &[&str], timeout: Duration) -> Output {
+    run(Command::new(bin("fleet")).args(args), timeout)
+}
+
+/// Serialises the tests of one binary that start whole fleets: on two cores, two
+/// lockstep fleets at once only make each other slow.
+pub fn fleet_lock() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A TCP port free on 127.0.0.1 at the time of asking.
+pub fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a free port");
+    l.local_addr().expect("local address").port()
+}
+
+/// A run id unique to this test process and `name`.
+pub fn run_id(name: &str) -> String {
+    format!("t{}{name}", std::process::id())
+}
+
+/// Processes still running whose command line mentions `needle`.
+pub fn processes_with(needle: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    let me = std::process::id().to_string();
+    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !name.chars().all(|c| c.is_ascii_digit()) || name == me {
+            continue;
+        }
+        if let Ok(cmd) = std::fs::read(e.path().join("cmdline")) {
+            let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+            // Zombies have an empty command line; they are not running.
+            if cmd.contains(needle) {
+                found.push(format!("{name}: {cmd}"));
+            }
+        }
+    }
+    found
+}
+
+/// Asserts run `run` left nothing behind: no process, no shared memory, no
+/// iceoryx2 directory.
+pub fn assert_clean(run: &str) {
+    let procs = processes_with(&format!("--run-id {run}"));
+    assert!(procs.is_empty(), "processes of run {run} left running: {procs:#?}");
+    let left = manyhands_basic_nodes::config::leftovers(run);
+    assert!(left.is_empty(), "run {run} left shared memory behind: {left:#?}");
+}
+
+/// Reads a JSON file.
+pub fn read_json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
+}
+
+/// Waits until `f` returns `Some`, at most `timeout`, polling every 20 ms.
+pub fn wait_for<T>(timeout: Duration, what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Some(v) = f() {
+            return v;
+        }
+        assert!(Instant::now() < deadline, "timed out after {timeout:?} waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

@@ -101,6 +101,7 @@ fn install_stop(stop: &Arc<AtomicBool>) -> Result<()> {
 }
 
 fn run_world(a: RunArgs) -> Result<ExitCode> {
+    manyhands_shared::keys::check_name("--run-id", &a.run_id).map_err(anyhow::Error::msg)?;
     let base_scene = match (&a.scene, a.task) {
         (Some(p), _) => {
             let catalog = match &a.catalog {

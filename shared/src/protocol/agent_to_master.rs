@@ -81,6 +81,17 @@ pub struct Report {
     pub kind: ReportKind,
 }
 
+/// Messages an agent refused, by reason.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+pub struct RefusedCounts {
+    /// Bytes that are not a message of the protocol.
+    pub garbage: u64,
+    /// Decisions for another program.
+    pub foreign: u64,
+    /// Decisions older than one already taken (duplicates, replays).
+    pub stale: u64,
+}
+
 /// An agent's heartbeat.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub struct Heartbeat {
@@ -96,4 +107,6 @@ pub struct Heartbeat {
     pub tick: u64,
     /// Whether the agent is holding its robot.
     pub holding: bool,
+    /// What the agent has refused so far.
+    pub refused: RefusedCounts,
 }
