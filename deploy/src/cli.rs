@@ -1,8 +1,8 @@
 //! The `fleet` command line.
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 use std::process::ExitCode;
+use std::time::Duration;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -57,6 +57,9 @@ struct RunArgs {
     /// Run in real time at this factor instead of lockstep.
     #[arg(long)]
     realtime: Option<f64>,
+    /// Stay deterministic (lockstep) but run no faster than this real-time factor.
+    #[arg(long, conflicts_with = "realtime")]
+    pace: Option<f64>,
     /// Longest wall time of one trial, seconds.
     #[arg(long, default_value_t = 300.0)]
     timeout_s: f64,
@@ -112,7 +115,15 @@ pub fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
-        Command::Sim { task, seed, verbose, trace, trials, perturb, program } => {
+        Command::Sim {
+            task,
+            seed,
+            verbose,
+            trace,
+            trials,
+            perturb,
+            program,
+        } => {
             let program = match program {
                 Some(p) => crate::run::read_program(&p)?.0,
                 None => crate::paper::compile_paper_task(task, seed)?,
@@ -126,7 +137,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     if o.success && o.complete {
                         ok += 1;
                     } else {
-                        println!("trial {k}: failed: faults {:?}, detail {:?}", o.faults, o.success_detail.last);
+                        println!(
+                            "trial {k}: failed: faults {:?}, detail {:?}",
+                            o.faults, o.success_detail.last
+                        );
                     }
                 }
                 println!("{task}: {ok}/{n} trials succeeded");
@@ -138,28 +152,67 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 scene = scene.perturbed(k, 0.02, 3.0);
                 world_seed = k;
             }
-            let (o, world) = crate::inproc::run(std::sync::Arc::new(program), scene, world_seed, 1.0, 12_000)?;
+            let (o, world) =
+                crate::inproc::run(std::sync::Arc::new(program), scene, world_seed, 1.0, 12_000)?;
             if let Some(every) = trace {
                 for r in world.records.iter().filter(|r| r.tick % every.max(1) == 0) {
-                    let robots: Vec<String> = r.robots.iter().map(|x| format!("x{:+.3} y{:+.3} lift{:.3}/{:.3} open{:.3} F{:4.1}", x[0], x[1], x[3], x[7], x[4], x[5])).collect();
-                    let cmds: Vec<String> = r.commands.iter().map(|c| format!("v{:+.3}", c[0])).collect();
+                    let robots: Vec<String> = r
+                        .robots
+                        .iter()
+                        .map(|x| {
+                            format!(
+                                "x{:+.3} y{:+.3} lift{:.3}/{:.3} open{:.3} F{:4.1}",
+                                x[0], x[1], x[3], x[7], x[4], x[5]
+                            )
+                        })
+                        .collect();
+                    let cmds: Vec<String> = r
+                        .commands
+                        .iter()
+                        .map(|c| format!("v{:+.3}", c[0]))
+                        .collect();
                     let b = &r.bodies[0];
-                    println!("{:5} {} | {} | obj ({:+.3},{:+.3},{:+.3}) tilt {:5.1} clr {:+.3} hinge {:4.1}", r.tick, robots.join(" ; "), cmds.join(" "), b[0], b[1], b[2], r.measures.tilt_deg, r.measures.clearance_m, r.measures.hinge_deg);
+                    println!(
+                        "{:5} {} | {} | obj ({:+.3},{:+.3},{:+.3}) tilt {:5.1} clr {:+.3} hinge {:4.1}",
+                        r.tick,
+                        robots.join(" ; "),
+                        cmds.join(" "),
+                        b[0],
+                        b[1],
+                        b[2],
+                        r.measures.tilt_deg,
+                        r.measures.clearance_m,
+                        r.measures.hinge_deg
+                    );
                 }
             }
             if verbose {
                 for s in &o.states {
-                    println!("  {:<11} {:<22} {:>6}–{:<6} {}", s.robot, s.state, s.start_tick, s.end_tick.map(|t| t.to_string()).unwrap_or_default(), s.outcome);
+                    println!(
+                        "  {:<11} {:<22} {:>6}–{:<6} {}",
+                        s.robot,
+                        s.state,
+                        s.start_tick,
+                        s.end_tick.map(|t| t.to_string()).unwrap_or_default(),
+                        s.outcome
+                    );
                 }
                 for g in &o.grips {
                     println!("  grip {:?}", g);
                 }
             }
-            println!("{}", serde_json::to_string_pretty(&serde_json::json!({
-                "success": o.success, "complete": o.complete, "ticks": o.ticks, "faults": o.faults,
-                "dropped": o.dropped, "collisions": o.collisions, "success_detail": o.success_detail,
-            }))?);
-            Ok(if o.success { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&serde_json::json!({
+                    "success": o.success, "complete": o.complete, "ticks": o.ticks, "faults": o.faults,
+                    "dropped": o.dropped, "collisions": o.collisions, "success_detail": o.success_detail,
+                }))?
+            );
+            Ok(if o.success {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            })
         }
         Command::Run(a) => run_task(a),
     }
@@ -170,11 +223,17 @@ fn run(cli: Cli) -> Result<ExitCode> {
 fn run_dir(out: Option<PathBuf>, task: &str, seed: u64) -> Result<PathBuf> {
     if let Some(dir) = out {
         if dir.join("journal.mhj").exists() || dir.join("trial-0").exists() {
-            anyhow::bail!("{} holds an earlier run; give another --out or remove it", dir.display());
+            anyhow::bail!(
+                "{} holds an earlier run; give another --out or remove it",
+                dir.display()
+            );
         }
         return Ok(dir);
     }
-    let name = Path::new(task).file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| task.to_string());
+    let name = Path::new(task)
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| task.to_string());
     let base = PathBuf::from("runs").join(format!("{name}-{seed}"));
     let mut dir = base.clone();
     let mut n = 1;
@@ -213,14 +272,25 @@ fn run_task(a: RunArgs) -> Result<ExitCode> {
         Err(_) => {
             let demo = PathBuf::from(&a.task);
             if !demo.is_dir() {
-                anyhow::bail!("{}: not a paper task (task1 … task4) and not a demonstration directory", a.task);
+                anyhow::bail!(
+                    "{}: not a paper task (task1 … task4) and not a demonstration directory",
+                    a.task
+                );
             }
-            let name = demo.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "demonstration".into());
+            let name = demo
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "demonstration".into());
             let program = crate::paper::compile_demo_dir(&demo, &name, &catalog)?;
             let spec = match &a.scene {
                 Some(s) => s.clone(),
-                None if demo.join("scene.toml").exists() => demo.join("scene.toml").display().to_string(),
-                None => anyhow::bail!("{} has no scene.toml: give --scene task1 … task4 or a scene file", demo.display()),
+                None if demo.join("scene.toml").exists() => {
+                    demo.join("scene.toml").display().to_string()
+                }
+                None => anyhow::bail!(
+                    "{} has no scene.toml: give --scene task1 … task4 or a scene file",
+                    demo.display()
+                ),
             };
             (program, load_scene(&spec, a.spares, &catalog)?)
         }
@@ -236,6 +306,7 @@ fn run_task(a: RunArgs) -> Result<ExitCode> {
         timeout: Duration::from_secs_f64(a.timeout_s),
         on_loss: a.on_loss.clone(),
         realtime: a.realtime,
+        pace: a.pace,
         master_args: Vec::new(),
         run_id: a.run_id.clone(),
         port: a.port,
@@ -247,9 +318,13 @@ fn run_task(a: RunArgs) -> Result<ExitCode> {
         } else {
             print_result(&o.result, &dir);
         }
-        return Ok(if o.success { ExitCode::SUCCESS } else { ExitCode::FAILURE });
+        return Ok(if o.success {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::FAILURE
+        });
     };
-    let mut progress = Progress::new(&format!("{}", a.task), trials);
+    let mut progress = Progress::new(&a.task, trials);
     let mut rows = Vec::new();
     let mut ok = 0;
     for k in 0..trials {
@@ -262,12 +337,18 @@ fn run_task(a: RunArgs) -> Result<ExitCode> {
             ..base.clone()
         };
         let (success, note) = match crate::run::run(&opts) {
-            Ok(o) => (o.success, o.result["closed_reason"].as_str().unwrap_or("").to_string()),
+            Ok(o) => (
+                o.success,
+                o.result["closed_reason"].as_str().unwrap_or("").to_string(),
+            ),
             Err(e) => (false, format!("{e:#}")),
         };
         ok += u64::from(success);
         if !success {
-            progress.println(&format!("trial {k} failed: {note} (see {})", opts.out.display()));
+            progress.println(&format!(
+                "trial {k} failed: {note} (see {})",
+                opts.out.display()
+            ));
         }
         progress.step(&format!("{ok} succeeded"));
         rows.push(json!({"trial": k, "success": success, "dir": opts.out, "note": note}));
@@ -275,23 +356,41 @@ fn run_task(a: RunArgs) -> Result<ExitCode> {
     progress.finish();
     let ratio = ok as f64 / trials.max(1) as f64;
     let summary = json!({"task": a.task, "trials": trials, "succeeded": ok, "success_ratio": ratio, "runs": rows});
-    manyhands_shared::fsutil::write_atomic(&dir.join("trials.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    manyhands_shared::fsutil::write_atomic(
+        &dir.join("trials.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
-        println!("{}: {ok}/{trials} trials succeeded ({:.0} %); run directory {}", a.task, ratio * 100.0, dir.display());
+        println!(
+            "{}: {ok}/{trials} trials succeeded ({:.0} %); run directory {}",
+            a.task,
+            ratio * 100.0,
+            dir.display()
+        );
     }
-    Ok(if ok == trials { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    Ok(if ok == trials {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }
 
 fn print_result(r: &serde_json::Value, dir: &Path) {
-    let verdict = if r["success"].as_bool() == Some(true) { "success" } else { "FAILED" };
+    let verdict = if r["success"].as_bool() == Some(true) {
+        "success"
+    } else {
+        "FAILED"
+    };
     println!(
         "{}: {verdict} — {:.1} s simulated, {:.1} s wall; {}",
         r["task"]["name"].as_str().unwrap_or("?"),
         r["sim_time_s"].as_f64().unwrap_or(f64::NAN),
         r["wall_time_s"].as_f64().unwrap_or(f64::NAN),
-        r["closed_reason"].as_str().unwrap_or("the master did not close the run"),
+        r["closed_reason"]
+            .as_str()
+            .unwrap_or("the master did not close the run"),
     );
     for s in r["states"].as_array().into_iter().flatten() {
         println!(
@@ -299,7 +398,10 @@ fn print_result(r: &serde_json::Value, dir: &Path) {
             s["robot"].as_str().unwrap_or("?"),
             s["state"].as_str().unwrap_or("?"),
             s["start_s"].as_f64().unwrap_or(f64::NAN),
-            s["end_s"].as_f64().map(|x| format!("{x:.2} s")).unwrap_or_else(|| "—".into()),
+            s["end_s"]
+                .as_f64()
+                .map(|x| format!("{x:.2} s"))
+                .unwrap_or_else(|| "—".into()),
         );
     }
     for f in r["faults"].as_array().into_iter().flatten() {

@@ -54,7 +54,13 @@ pub struct Outcome {
 }
 
 /// Runs `program` in `scene` for at most `max_ticks`, plus 1.5 s after the programs end.
-pub fn run(program: Arc<FleetProgram>, scene: Scene, seed: u64, noise: f32, max_ticks: u64) -> anyhow::Result<(Outcome, World)> {
+pub fn run(
+    program: Arc<FleetProgram>,
+    scene: Scene,
+    seed: u64,
+    noise: f32,
+    max_ticks: u64,
+) -> anyhow::Result<(Outcome, World)> {
     let catalog = scene.catalog();
     let mut world = World::new(scene, &catalog, seed, noise)?;
     let mut coord = Coordinator::new(program.clone());
@@ -62,7 +68,11 @@ pub fn run(program: Arc<FleetProgram>, scene: Scene, seed: u64, noise: f32, max_
     let slot: Vec<usize> = program
         .robots
         .iter()
-        .map(|r| world.robot_index(&r.id).ok_or_else(|| anyhow::anyhow!("the scene has no robot {}", r.id)))
+        .map(|r| {
+            world
+                .robot_index(&r.id)
+                .ok_or_else(|| anyhow::anyhow!("the scene has no robot {}", r.id))
+        })
         .collect::<Result<_, _>>()?;
     for i in 0..world.robots.len() {
         world.set_hold(i, hold_reason::NONE);
@@ -76,9 +86,19 @@ pub fn run(program: Arc<FleetProgram>, scene: Scene, seed: u64, noise: f32, max_
             let r = g.robot as usize;
             let st = program.machines[r].states[g.state as usize].clone();
             let robot = &world.robots[slot[r]];
-            let site = Site { grasp_height_m: robot.grasp_height_m, has_lift: robot.spec.has_lift(), lift_travel_m: robot.spec.lift_travel_m() as f32 };
+            let site = Site {
+                grasp_height_m: robot.grasp_height_m,
+                has_lift: robot.spec.has_lift(),
+                lift_travel_m: robot.spec.lift_travel_m() as f32,
+            };
             let start = world.tick + (g.delay_ms as u64) / 10;
-            states.push(StateSpanRun { robot: program.robots[r].id.clone(), state: st.name.clone(), start_tick: start, end_tick: None, outcome: "running".into() });
+            states.push(StateSpanRun {
+                robot: program.robots[r].id.clone(),
+                state: st.name.clone(),
+                start_tick: start,
+                end_tick: None,
+                outcome: "running".into(),
+            });
             runs[r] = Some((g.state, StateRun::new(st, site), start));
         }
         let frames = world.sense();
@@ -90,7 +110,11 @@ pub fn run(program: Arc<FleetProgram>, scene: Scene, seed: u64, noise: f32, max_
                     let (cmd, progress) = run.tick(frame);
                     match progress {
                         Progress::StateDone => finished.push((r, *s, "completed".to_string())),
-                        Progress::TimedOut { step, event } => finished.push((r, *s, format!("timed out in step {step} waiting for {event}"))),
+                        Progress::TimedOut { step, event } => finished.push((
+                            r,
+                            *s,
+                            format!("timed out in step {step} waiting for {event}"),
+                        )),
                         _ => {}
                     }
                     cmd
@@ -101,14 +125,21 @@ pub fn run(program: Arc<FleetProgram>, scene: Scene, seed: u64, noise: f32, max_
         }
         for (r, s, how) in finished {
             runs[r] = None;
-            if let Some(span) = states.iter_mut().rev().find(|x| x.robot == program.robots[r].id && x.end_tick.is_none()) {
+            if let Some(span) = states
+                .iter_mut()
+                .rev()
+                .find(|x| x.robot == program.robots[r].id && x.end_tick.is_none())
+            {
                 span.end_tick = Some(world.tick);
                 span.outcome = how.clone();
             }
             if how == "completed" {
                 coord.finish(r as u16, s)?;
             } else {
-                faults.push(format!("{} {:?}: {how}", program.robots[r].id, program.machines[r].states[s as usize].name));
+                faults.push(format!(
+                    "{} {:?}: {how}",
+                    program.robots[r].id, program.machines[r].states[s as usize].name
+                ));
             }
         }
         let _ = CommandFrame::default();

@@ -29,7 +29,13 @@ pub fn bin_dir() -> PathBuf {
 
 impl Proc {
     /// Starts `program args` with stdout and stderr appended to `log`.
-    pub fn spawn(name: &str, program: &str, args: &[String], log: &Path, env: &[(&str, &str)]) -> anyhow::Result<Proc> {
+    pub fn spawn(
+        name: &str,
+        program: &str,
+        args: &[String],
+        log: &Path,
+        env: &[(&str, &str)],
+    ) -> anyhow::Result<Proc> {
         let exe = bin_dir().join(program);
         let out = std::fs::OpenOptions::new()
             .create(true)
@@ -44,8 +50,23 @@ impl Proc {
         }
         // Its own process group: a signal to the fleet never hits `fleet` itself.
         std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
-        let child = cmd.spawn().map_err(|e| anyhow::anyhow!("cannot start {}: {e}", exe.display()))?;
-        Ok(Proc { name: name.to_string(), log: log.to_path_buf(), child: Some(child), status: None })
+        // And it dies with `fleet`: a killed launcher leaves no fleet behind.
+        // SAFETY: the closure only makes one async-signal-safe system call.
+        unsafe {
+            std::os::unix::process::CommandExt::pre_exec(&mut cmd, || {
+                nix::sys::prctl::set_pdeathsig(Signal::SIGKILL)
+                    .map_err(|e| std::io::Error::from_raw_os_error(e as i32))
+            });
+        }
+        let child = cmd
+            .spawn()
+            .map_err(|e| anyhow::anyhow!("cannot start {}: {e}", exe.display()))?;
+        Ok(Proc {
+            name: name.to_string(),
+            log: log.to_path_buf(),
+            child: Some(child),
+            status: None,
+        })
     }
 
     /// The process id.

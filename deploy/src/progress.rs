@@ -18,13 +18,20 @@ impl Progress {
     pub fn new(what: &str, total: u64) -> Progress {
         let bar = std::io::stderr().is_terminal().then(|| {
             let b = ProgressBar::new(total);
-            if let Ok(style) = ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})") {
+            if let Ok(style) =
+                ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
+            {
                 b.set_style(style.progress_chars("=> "));
             }
             b.set_prefix(what.to_string());
             b
         });
-        Progress { bar, what: what.to_string(), total, done: 0 }
+        Progress {
+            bar,
+            what: what.to_string(),
+            total,
+            done: 0,
+        }
     }
 
     /// One step done, with a note (`trial 3: success`).

@@ -51,10 +51,21 @@ pub fn from_journal(path: &Path, program: &FleetProgram) -> anyhow::Result<FromJ
     let entries: &[Entry] = &c.entries;
     let t0 = entries.first().map(|e| e.wall_ns).unwrap_or(0);
     let wall = |e: &Entry| (e.wall_ns.saturating_sub(t0)) as f64 / 1e9;
-    let mut out = FromJournal { records: entries.len(), ..FromJournal::default() };
-    out.sequence_ok = entries.iter().enumerate().all(|(i, e)| e.seq == i as u64 + 1);
+    let mut out = FromJournal {
+        records: entries.len(),
+        ..FromJournal::default()
+    };
+    out.sequence_ok = entries
+        .iter()
+        .enumerate()
+        .all(|(i, e)| e.seq == i as u64 + 1);
     let name = |slot: u16, state: u16| {
-        program.machines.get(slot as usize).and_then(|m| m.states.get(state as usize)).map(|s| s.name.clone()).unwrap_or_default()
+        program
+            .machines
+            .get(slot as usize)
+            .and_then(|m| m.states.get(state as usize))
+            .map(|s| s.name.clone())
+            .unwrap_or_default()
     };
     let mut auth_at: std::collections::BTreeMap<(u16, u16), f64> = Default::default();
     for e in entries {

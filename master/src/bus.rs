@@ -48,10 +48,12 @@ pub fn declare(session: &Session, keys: &FleetKeys, tx: Sender<In>) -> anyhow::R
         .declare_subscriber(keys.reports())
         .callback(move |s| {
             let key = s.key_expr().to_string();
-            let _ = t.send(match decode::<Report>(Kind::Report, &s.payload().to_bytes()) {
-                Ok(r) => In::Report(r),
-                Err(e) => In::Bad(key, e.to_string()),
-            });
+            let _ = t.send(
+                match decode::<Report>(Kind::Report, &s.payload().to_bytes()) {
+                    Ok(r) => In::Report(r),
+                    Err(e) => In::Bad(key, e.to_string()),
+                },
+            );
         })
         .background()
         .wait()
@@ -61,10 +63,12 @@ pub fn declare(session: &Session, keys: &FleetKeys, tx: Sender<In>) -> anyhow::R
         .declare_subscriber(keys.heartbeats())
         .callback(move |s| {
             let key = s.key_expr().to_string();
-            let _ = t.send(match decode::<Heartbeat>(Kind::Heartbeat, &s.payload().to_bytes()) {
-                Ok(h) => In::Heartbeat(h),
-                Err(e) => In::Bad(key, e.to_string()),
-            });
+            let _ = t.send(
+                match decode::<Heartbeat>(Kind::Heartbeat, &s.payload().to_bytes()) {
+                    Ok(h) => In::Heartbeat(h),
+                    Err(e) => In::Bad(key, e.to_string()),
+                },
+            );
         })
         .background()
         .wait()

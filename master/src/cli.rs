@@ -89,16 +89,28 @@ enum Command {
     Run(RunArgs),
     /// Ask a running master for the fleet's state.
     Status(StatusArgs),
+    /// Print a journal's records, one JSON object per line.
+    Journal {
+        /// The journal file.
+        path: PathBuf,
+    },
 }
 
 fn run_master(a: RunArgs) -> Result<ExitCode> {
     manyhands_shared::keys::check_name("--fleet", &a.fleet).map_err(anyhow::Error::msg)?;
     let role = if a.router {
-        Role::Router { listen: a.listen.clone() }
+        Role::Router {
+            listen: a.listen.clone(),
+        }
     } else if !a.connect.is_empty() {
-        Role::Remote { listen: a.listen.clone(), connect: a.connect.clone() }
+        Role::Remote {
+            listen: a.listen.clone(),
+            connect: a.connect.clone(),
+        }
     } else {
-        Role::Hub { listen: a.listen.clone() }
+        Role::Hub {
+            listen: a.listen.clone(),
+        }
     };
     let (rejoin, reassign) = match a.on_loss {
         OnLoss::Recover => (a.rejoin_wait_s, true),
@@ -109,7 +121,11 @@ fn run_master(a: RunArgs) -> Result<ExitCode> {
     let cfg = Config {
         fleet: a.fleet.clone(),
         role,
-        program: a.program.clone().map(ProgramSource::File).unwrap_or(ProgramSource::Published),
+        program: a
+            .program
+            .clone()
+            .map(ProgramSource::File)
+            .unwrap_or(ProgramSource::Published),
         journal: a.journal.clone(),
         assemble_timeout: Duration::from_secs_f64(a.assemble_timeout_s),
         heartbeat_deadline: Duration::from_millis(a.heartbeat_deadline_ms),
@@ -122,20 +138,52 @@ fn run_master(a: RunArgs) -> Result<ExitCode> {
     let mut m = Master::start(cfg)?;
     tracing::info!(fleet = %a.fleet, "master running");
     let (completed, reason) = m.run(Duration::from_secs_f64(a.linger_s))?;
-    println!("{}", serde_json::json!({"completed": completed, "reason": reason}));
-    Ok(if completed { ExitCode::SUCCESS } else { ExitCode::from(2) })
+    println!(
+        "{}",
+        serde_json::json!({"completed": completed, "reason": reason})
+    );
+    Ok(if completed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
+}
+
+fn print_journal(path: &std::path::Path) -> Result<ExitCode> {
+    let c = manyhands_shared::journal::read(path)?;
+    let mut out = std::io::stdout().lock();
+    for e in &c.entries {
+        use std::io::Write;
+        let line = serde_json::json!({"seq": e.seq, "wall_ns": e.wall_ns, "event": e.event});
+        if writeln!(out, "{line}").is_err() {
+            break;
+        }
+    }
+    if c.torn {
+        eprintln!("{}: a torn last record was dropped", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn status(a: StatusArgs) -> Result<ExitCode> {
-    let s = open(&Role::Client { connect: a.connect.clone() }, LEASE_MS)?;
+    let s = open(
+        &Role::Client {
+            connect: a.connect.clone(),
+        },
+        LEASE_MS,
+    )?;
     let keys = FleetKeys::new(&a.fleet);
     let replies = s
         .get(keys.status())
         .timeout(Duration::from_secs(3))
         .wait()
         .map_err(|e| anyhow::anyhow!("status query: {e}"))?;
-    let reply = replies.recv().map_err(|_| anyhow::anyhow!("no master of fleet {} answered", a.fleet))?;
-    let sample = reply.result().map_err(|e| anyhow::anyhow!("the master answered with an error: {e:?}"))?;
+    let reply = replies
+        .recv()
+        .map_err(|_| anyhow::anyhow!("no master of fleet {} answered", a.fleet))?;
+    let sample = reply
+        .result()
+        .map_err(|e| anyhow::anyhow!("the master answered with an error: {e:?}"))?;
     let text = String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned();
     if a.json {
         println!("{text}");
@@ -150,7 +198,10 @@ fn status(a: StatusArgs) -> Result<ExitCode> {
             r["type"].as_str().unwrap_or("?"),
             r["health"].as_str().unwrap_or("?"),
             r["state"].as_str().unwrap_or("—"),
-            r["since_s"].as_f64().map(|x| format!("{x:.1}")).unwrap_or_else(|| "—".into())
+            r["since_s"]
+                .as_f64()
+                .map(|x| format!("{x:.1}"))
+                .unwrap_or_else(|| "—".into())
         );
     }
     println!("  refused: {}", v["refused"]);
@@ -160,16 +211,14 @@ fn status(a: StatusArgs) -> Result<ExitCode> {
 
 /// Runs the command line; the binary's whole `main`.
 pub fn main() -> ExitCode {
-    let _ = tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("MANYHANDS_LOG")
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn")),
-        )
-        .try_init();
-    let r = match Cli::parse().command {
+    let cli = Cli::parse();
+    if matches!(cli.command, Command::Run(_)) {
+        manyhands_telemetry::init("master");
+    }
+    let r = match cli.command {
         Command::Run(a) => run_master(a),
         Command::Status(a) => status(a),
+        Command::Journal { path } => print_journal(&path),
     };
     match r {
         Ok(c) => c,

@@ -48,7 +48,11 @@ impl Coordinator {
     /// A coordinator at the net's initial marking.
     pub fn new(program: Arc<FleetProgram>) -> Coordinator {
         let marking = program.net.initial_marking();
-        Coordinator { program, marking, fired: Vec::new() }
+        Coordinator {
+            program,
+            marking,
+            fired: Vec::new(),
+        }
     }
 
     /// The program.
@@ -71,8 +75,10 @@ impl Coordinator {
         let mut out = Vec::new();
         loop {
             let net = &self.program.net;
-            let next = (0..net.transitions.len())
-                .find(|&t| matches!(net.transitions[t].kind, TransitionKind::Start { .. }) && net.enabled(&self.marking, t));
+            let next = (0..net.transitions.len()).find(|&t| {
+                matches!(net.transitions[t].kind, TransitionKind::Start { .. })
+                    && net.enabled(&self.marking, t)
+            });
             let Some(t) = next else { break };
             out.extend(self.fire_start(t));
         }
@@ -87,7 +93,12 @@ impl Coordinator {
         match &tr.kind {
             TransitionKind::Start { members } => members
                 .iter()
-                .map(|&(robot, state)| Grant { robot, state, delay_ms: tr.delay_ms, transition: t as u32 })
+                .map(|&(robot, state)| Grant {
+                    robot,
+                    state,
+                    delay_ms: tr.delay_ms,
+                    transition: t as u32,
+                })
                 .collect(),
             TransitionKind::Finish { .. } => Vec::new(),
         }
@@ -99,7 +110,10 @@ impl Coordinator {
     pub fn replay(&mut self, t: u32) -> Result<(), CoordError> {
         let net = &self.program.net;
         if (t as usize) >= net.transitions.len() || !net.enabled(&self.marking, t as usize) {
-            return Err(CoordError::NotActive { robot: "journal".into(), state: format!("transition {t}") });
+            return Err(CoordError::NotActive {
+                robot: "journal".into(),
+                state: format!("transition {t}"),
+            });
         }
         net.fire(&mut self.marking, t as usize);
         self.fired.push(t);
@@ -108,14 +122,20 @@ impl Coordinator {
 
     /// The first state of `robot` not yet finished: active, or the one it is ready for.
     pub fn current(&self, robot: u16) -> Option<u16> {
-        self.program.net.places.iter().enumerate().find_map(|(i, p)| match p.kind {
-            manyhands_shared::program::PlaceKind::Active { robot: r, state } | manyhands_shared::program::PlaceKind::Ready { robot: r, state }
-                if r == robot && self.marking.has(i as u32) =>
-            {
-                Some(state)
-            }
-            _ => None,
-        })
+        self.program
+            .net
+            .places
+            .iter()
+            .enumerate()
+            .find_map(|(i, p)| match p.kind {
+                manyhands_shared::program::PlaceKind::Active { robot: r, state }
+                | manyhands_shared::program::PlaceKind::Ready { robot: r, state }
+                    if r == robot && self.marking.has(i as u32) =>
+                {
+                    Some(state)
+                }
+                _ => None,
+            })
     }
 
     /// Robot `robot` finished its state `state`.
@@ -126,7 +146,11 @@ impl Coordinator {
         }
         let not_active = || CoordError::NotActive {
             robot: p.robots[robot as usize].id.clone(),
-            state: p.machines[robot as usize].states.get(state as usize).map(|s| s.name.clone()).unwrap_or_else(|| format!("#{state}")),
+            state: p.machines[robot as usize]
+                .states
+                .get(state as usize)
+                .map(|s| s.name.clone())
+                .unwrap_or_else(|| format!("#{state}")),
         };
         let t = p.net.finish_of(robot, state).ok_or_else(not_active)?;
         if !p.net.enabled(&self.marking, t) {
@@ -144,16 +168,26 @@ impl Coordinator {
 
     /// The state robot `robot` is active in, if any.
     pub fn active(&self, robot: u16) -> Option<u16> {
-        self.program.net.places.iter().enumerate().find_map(|(i, p)| match p.kind {
-            manyhands_shared::program::PlaceKind::Active { robot: r, state } if r == robot && self.marking.has(i as u32) => Some(state),
-            _ => None,
-        })
+        self.program
+            .net
+            .places
+            .iter()
+            .enumerate()
+            .find_map(|(i, p)| match p.kind {
+                manyhands_shared::program::PlaceKind::Active { robot: r, state }
+                    if r == robot && self.marking.has(i as u32) =>
+                {
+                    Some(state)
+                }
+                _ => None,
+            })
     }
 
     /// Whether robot `robot` has finished its last state.
     pub fn done(&self, robot: u16) -> bool {
         self.program.net.places.iter().enumerate().any(|(i, p)| {
-            matches!(p.kind, manyhands_shared::program::PlaceKind::Done { robot: r } if r == robot) && self.marking.has(i as u32)
+            matches!(p.kind, manyhands_shared::program::PlaceKind::Done { robot: r } if r == robot)
+                && self.marking.has(i as u32)
         })
     }
 

@@ -32,7 +32,10 @@ pub(crate) fn assemble(m: &mut Master, deadline: Instant) -> anyhow::Result<()> 
             match m.registry.get(id) {
                 None => Some(format!("{id} (no liveliness token)")),
                 Some(r) if !r.token => Some(format!("{id} (no liveliness token)")),
-                Some(r) if r.robot_type != *want => Some(format!("{id} (is a {} robot, the slot needs a {want})", r.robot_type)),
+                Some(r) if r.robot_type != *want => Some(format!(
+                    "{id} (is a {} robot, the slot needs a {want})",
+                    r.robot_type
+                )),
                 Some(r) if !r.joined => Some(format!("{id} (no Joined report yet)")),
                 Some(_) => None,
             }
@@ -40,11 +43,21 @@ pub(crate) fn assemble(m: &mut Master, deadline: Instant) -> anyhow::Result<()> 
         .collect();
     if missing.is_empty() {
         for (i, id) in m.slot_robot.clone().iter().enumerate() {
-            m.journal.append(Event::SlotServed { slot: i as u16, robot: id.clone() })?;
+            m.journal.append(Event::SlotServed {
+                slot: i as u16,
+                robot: id.clone(),
+            })?;
         }
         m.phase = Phase::Running;
-        m.decide(DecisionKind::Start, None)?;
+        // The first decision authorizes the initial states and starts the run at
+        // once: agents become ready on it, so the world's first tick and the first
+        // states coincide (a separate start decision would let the world run ahead
+        // of the authorizations, and runs would not repeat).
+        let before = m.seq;
         m.authorize(None)?;
+        if m.seq == before {
+            m.decide(DecisionKind::Start, None)?;
+        }
         return Ok(());
     }
     if Instant::now() >= deadline {
@@ -58,19 +71,40 @@ pub(crate) fn assemble(m: &mut Master, deadline: Instant) -> anyhow::Result<()> 
 }
 
 fn fresh(m: &Master, robot: &str) -> bool {
-    m.registry
-        .get(robot)
-        .is_some_and(|r| r.token && r.joined && r.last_heartbeat.is_some_and(|t| t.elapsed() < m.cfg.heartbeat_deadline))
+    m.registry.get(robot).is_some_and(|r| {
+        r.token
+            && r.joined
+            && r.last_heartbeat
+                .is_some_and(|t| t.elapsed() < m.cfg.heartbeat_deadline)
+    })
 }
 
 /// Tells `robot` to take up `slot`, replaying `catch_up` first.
-fn resync(m: &mut Master, robot: &str, slot: u16, catch_up: Vec<u16>, from_step: bool) -> anyhow::Result<()> {
+fn resync(
+    m: &mut Master,
+    robot: &str,
+    slot: u16,
+    catch_up: Vec<u16>,
+    from_step: bool,
+) -> anyhow::Result<()> {
     let current = m.coord.current(slot).unwrap_or(0);
     let active = m.coord.active(slot).is_some();
     let s = m.slots[slot as usize].clone();
-    let (step, baseline) = if from_step && s.active == Some(current) { (s.step, s.baseline) } else { (0, None) };
+    let (step, baseline) = if from_step && s.active == Some(current) {
+        (s.step, s.baseline)
+    } else {
+        (0, None)
+    };
     m.decide(
-        DecisionKind::Resync { robot: robot.to_string(), slot, catch_up, state: current, start: active, step, baseline },
+        DecisionKind::Resync {
+            robot: robot.to_string(),
+            slot,
+            catch_up,
+            state: current,
+            start: active,
+            step,
+            baseline,
+        },
         None,
     )?;
     Ok(())
@@ -88,7 +122,10 @@ pub(crate) fn on_joined(_m: &mut Master, robot: &str, rejoined: bool) -> anyhow:
 pub(crate) fn on_loss(m: &mut Master, slot: u16, robot: &str) -> anyhow::Result<()> {
     if m.coord.done(slot) {
         // Its work is complete and its motors hold the object: carry on.
-        tracing::info!(robot, "the lost robot had finished its program; the fleet goes on");
+        tracing::info!(
+            robot,
+            "the lost robot had finished its program; the fleet goes on"
+        );
         m.decide(DecisionKind::Resume, None)?;
         return Ok(());
     }
@@ -97,7 +134,9 @@ pub(crate) fn on_loss(m: &mut Master, slot: u16, robot: &str) -> anyhow::Result<
         slot,
         lost: robot.to_string(),
         since: now,
-        stage: Stage::AwaitRejoin { until: now + m.cfg.policy.rejoin_wait },
+        stage: Stage::AwaitRejoin {
+            until: now + m.cfg.policy.rejoin_wait,
+        },
     };
     if m.cfg.policy.rejoin_wait.is_zero() {
         reassign_or_abort(m, slot, robot)?;
@@ -107,7 +146,10 @@ pub(crate) fn on_loss(m: &mut Master, slot: u16, robot: &str) -> anyhow::Result<
 
 /// Finds an idle robot that can do `slot`'s work.
 fn spare_for(m: &Master, slot: u16) -> Option<String> {
-    let want = m.program.catalog.get(&m.program.robots[slot as usize].robot_type)?;
+    let want = m
+        .program
+        .catalog
+        .get(&m.program.robots[slot as usize].robot_type)?;
     m.registry
         .robots
         .iter()
@@ -117,7 +159,10 @@ fn spare_for(m: &Master, slot: u16) -> Option<String> {
                 && !m.slot_robot.contains(id)
                 && fresh(m, id)
                 && m.program.catalog.get(&r.robot_type).is_some_and(|t| {
-                    t.gripper == want.gripper && t.grasp_force_n >= want.grasp_force_n && (!want.has_lift() || t.has_lift()) && t.mobile >= want.mobile
+                    t.gripper == want.gripper
+                        && t.grasp_force_n >= want.grasp_force_n
+                        && (!want.has_lift() || t.has_lift())
+                        && t.mobile >= want.mobile
                 })
         })
         .map(|(id, _)| id.clone())
@@ -130,12 +175,21 @@ fn reassign_or_abort(m: &mut Master, slot: u16, lost: &str) -> anyhow::Result<()
     {
         let current = m.coord.current(slot).unwrap_or(0);
         let states = &m.program.machines[slot as usize].states;
-        let replay_from = (0..=current as usize).rev().find(|&i| !states[i].needs_grip).unwrap_or(0) as u16;
+        let replay_from = (0..=current as usize)
+            .rev()
+            .find(|&i| !states[i].needs_grip)
+            .unwrap_or(0) as u16;
         let catch_up: Vec<u16> = (replay_from..current).collect();
         tracing::info!(%lost, %spare, slot, ?catch_up, current, "reassigning the lost robot's work");
         m.slot_robot[slot as usize] = spare.clone();
-        m.journal.append(Event::SlotServed { slot, robot: spare.clone() })?;
-        m.faults.push(format!("{lost}'s slot handed to {spare} (replaying {} state(s))", catch_up.len()));
+        m.journal.append(Event::SlotServed {
+            slot,
+            robot: spare.clone(),
+        })?;
+        m.faults.push(format!(
+            "{lost}'s slot handed to {spare} (replaying {} state(s))",
+            catch_up.len()
+        ));
         resync(m, &spare, slot, catch_up, false)?;
         if let Phase::Recovering { stage, .. } = &mut m.phase {
             *stage = Stage::AwaitCatchUp { robot: spare };
@@ -144,7 +198,11 @@ fn reassign_or_abort(m: &mut Master, slot: u16, lost: &str) -> anyhow::Result<()
     }
     let reason = format!(
         "{lost} was lost and {}: aborted",
-        if m.cfg.policy.reassign { "no idle robot of the same capability is available" } else { "reassignment is off" }
+        if m.cfg.policy.reassign {
+            "no idle robot of the same capability is available"
+        } else {
+            "reassignment is off"
+        }
     );
     m.finish(false, reason)
 }
@@ -152,7 +210,10 @@ fn reassign_or_abort(m: &mut Master, slot: u16, lost: &str) -> anyhow::Result<()
 /// A robot reports it caught up with its slot.
 pub(crate) fn on_caught_up(m: &mut Master, robot: &str, slot: u16) -> anyhow::Result<()> {
     match m.phase.clone() {
-        Phase::Recovering { stage: Stage::AwaitCatchUp { robot: r }, .. } if r == robot => {
+        Phase::Recovering {
+            stage: Stage::AwaitCatchUp { robot: r },
+            ..
+        } if r == robot => {
             m.registry.entry(robot, "").lost = false;
             m.phase = Phase::Running;
             m.decide(DecisionKind::Resume, None)?;
@@ -177,14 +238,21 @@ pub(crate) fn on_caught_up(m: &mut Master, robot: &str, slot: u16) -> anyhow::Re
 /// Timers of a recovery or a resumption.
 pub(crate) fn tick(m: &mut Master) -> anyhow::Result<()> {
     match m.phase.clone() {
-        Phase::Recovering { slot, lost, since, stage } => match stage {
+        Phase::Recovering {
+            slot,
+            lost,
+            since,
+            stage,
+        } => match stage {
             Stage::AwaitRejoin { until } => {
                 if fresh(m, &lost) {
                     tracing::info!(robot = %lost, "lost robot is back: resynchronising it");
                     m.registry.entry(&lost, "").lost = false;
                     resync(m, &lost, slot, vec![], true)?;
                     if let Phase::Recovering { stage, .. } = &mut m.phase {
-                        *stage = Stage::AwaitCatchUp { robot: lost.clone() };
+                        *stage = Stage::AwaitCatchUp {
+                            robot: lost.clone(),
+                        };
                     }
                 } else if Instant::now() >= until {
                     reassign_or_abort(m, slot, &lost)?;
@@ -192,20 +260,32 @@ pub(crate) fn tick(m: &mut Master) -> anyhow::Result<()> {
             }
             Stage::AwaitCatchUp { robot } => {
                 if since.elapsed() > m.cfg.policy.recovery_timeout {
-                    m.finish(false, format!("{robot} did not catch up with {lost}'s slot in time: aborted"))?;
+                    m.finish(
+                        false,
+                        format!("{robot} did not catch up with {lost}'s slot in time: aborted"),
+                    )?;
                 }
             }
         },
         Phase::Resuming { pending, since } => {
             // Resync each robot once, when it is there.
             for (slot, id) in m.slot_robot.clone().iter().enumerate() {
-                if pending.contains(id) && fresh(m, id) && !m.registry.get(id).is_some_and(|r| r.lost) {
+                if pending.contains(id)
+                    && fresh(m, id)
+                    && !m.registry.get(id).is_some_and(|r| r.lost)
+                {
                     m.registry.entry(id, "").lost = true; // marks "resync sent" until it catches up
                     resync(m, id, slot as u16, vec![], true)?;
                 }
             }
             if since.elapsed() > m.cfg.assemble_timeout {
-                m.finish(false, format!("the fleet did not come back to the restarted master: waiting for {}", pending.join(", ")))?;
+                m.finish(
+                    false,
+                    format!(
+                        "the fleet did not come back to the restarted master: waiting for {}",
+                        pending.join(", ")
+                    ),
+                )?;
             }
         }
         _ => {}

@@ -78,7 +78,9 @@ pub struct Registry {
 impl Registry {
     /// The robot, created on first sight.
     pub fn entry(&mut self, id: &str, robot_type: &str) -> &mut RobotInfo {
-        self.robots.entry(id.to_string()).or_insert_with(|| RobotInfo::new(robot_type))
+        self.robots
+            .entry(id.to_string())
+            .or_insert_with(|| RobotInfo::new(robot_type))
     }
 
     /// The robot, if seen.

@@ -13,7 +13,8 @@ use manyhands_shared::journal::{Entry, Event, Writer};
 use manyhands_shared::keys::FleetKeys;
 use manyhands_shared::program::{FleetProgram, ProgramHash, decode_program};
 use manyhands_shared::protocol::{
-    Authorization, Decision, DecisionKind, Heartbeat, Kind, MasterBeat, Report, ReportKind, StepBaseline, encode,
+    Authorization, Decision, DecisionKind, Heartbeat, Kind, MasterBeat, Report, ReportKind,
+    StepBaseline, encode,
 };
 
 use crate::bus::{In, declare};
@@ -76,9 +77,17 @@ pub(crate) enum Phase {
     /// Running the net.
     Running,
     /// A robot is lost; the fleet holds.
-    Recovering { slot: u16, lost: String, since: Instant, stage: Stage },
+    Recovering {
+        slot: u16,
+        lost: String,
+        since: Instant,
+        stage: Stage,
+    },
     /// A restarted master waits for the fleet to catch up.
-    Resuming { pending: Vec<String>, since: Instant },
+    Resuming {
+        pending: Vec<String>,
+        since: Instant,
+    },
     /// Over.
     Done { completed: bool, reason: String },
 }
@@ -118,7 +127,10 @@ pub struct Master {
 
 impl std::fmt::Debug for Master {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Master").field("fleet", &self.cfg.fleet).field("phase", &self.phase).finish_non_exhaustive()
+        f.debug_struct("Master")
+            .field("fleet", &self.cfg.fleet)
+            .field("phase", &self.phase)
+            .finish_non_exhaustive()
     }
 }
 
@@ -132,10 +144,14 @@ fn wait_for_program(rx: &Receiver<In>, within: Duration) -> anyhow::Result<Vec<u
                 Err(e) => tracing::warn!(error = %e, "refused a published program"),
             },
             Ok(In::Status(q)) => {
-                let _ = q.reply(q.key_expr().clone(), r#"{"phase":"waiting for a program"}"#).wait();
+                let _ = q
+                    .reply(q.key_expr().clone(), r#"{"phase":"waiting for a program"}"#)
+                    .wait();
             }
             Ok(_) => {}
-            Err(RecvTimeoutError::Timeout) => anyhow::bail!("no program was published within {within:?}"),
+            Err(RecvTimeoutError::Timeout) => {
+                anyhow::bail!("no program was published within {within:?}")
+            }
             Err(RecvTimeoutError::Disconnected) => anyhow::bail!("the bus closed"),
         }
     }
@@ -145,15 +161,29 @@ impl Master {
     /// Opens the bus and the journal, loads the program (or resumes from the journal).
     pub fn start(cfg: Config) -> anyhow::Result<Master> {
         let keys = FleetKeys::new(&cfg.fleet);
+        // A program file is read and verified before anything starts.
+        let from_file = match &cfg.program {
+            ProgramSource::File(p) => {
+                let bytes = std::fs::read(p)
+                    .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", p.display()))?;
+                let decoded = decode_program(&bytes)
+                    .map_err(|e| anyhow::anyhow!("{}: the program is refused: {e}", p.display()))?;
+                Some((bytes, decoded))
+            }
+            ProgramSource::Published => None,
+        };
         let session = open(&cfg.role, LEASE_MS)?;
         let (tx, rx) = channel();
         declare(&session, &keys, tx)?;
-        let bytes = match &cfg.program {
-            ProgramSource::File(p) => std::fs::read(p).map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", p.display()))?,
-            ProgramSource::Published => wait_for_program(&rx, cfg.assemble_timeout)?,
+        let (bytes, (program, hash)) = match from_file {
+            Some(x) => x,
+            None => {
+                let bytes = wait_for_program(&rx, cfg.assemble_timeout)?;
+                let decoded = decode_program(&bytes)
+                    .map_err(|e| anyhow::anyhow!("the published program is refused: {e}"))?;
+                (bytes, decoded)
+            }
         };
-        let (program, hash) = decode_program(&bytes).map_err(|e| anyhow::anyhow!("the program is refused: {e}"))?;
-        manyhands_shared::program::check::check(&program.net).map_err(|e| anyhow::anyhow!("the program's net fails verification: {e}"))?;
         let program = Arc::new(program);
         let (journal, old, torn) = Writer::open(&cfg.journal, Duration::from_millis(5))?;
         if torn {
@@ -177,7 +207,9 @@ impl Master {
             keys,
             session,
             registry: Registry::default(),
-            phase: Phase::Assembling { deadline: Instant::now() + cfg.assemble_timeout },
+            phase: Phase::Assembling {
+                deadline: Instant::now() + cfg.assemble_timeout,
+            },
             journal,
             refused: Refused::default(),
             faults: Vec::new(),
@@ -188,7 +220,11 @@ impl Master {
             cfg,
         };
         m.replay(&old)?;
-        m.journal.append(Event::Opened { program: hash, epoch: m.epoch, fleet: m.cfg.fleet.clone() })?;
+        m.journal.append(Event::Opened {
+            program: hash,
+            epoch: m.epoch,
+            fleet: m.cfg.fleet.clone(),
+        })?;
         m.journal.sync()?;
         Ok(m)
     }
@@ -221,15 +257,25 @@ impl Master {
                 }
                 Event::Report(r) => self.track(r),
                 Event::Closed { completed, reason } => {
-                    self.phase = Phase::Done { completed: *completed, reason: reason.clone() };
+                    self.phase = Phase::Done {
+                        completed: *completed,
+                        reason: reason.clone(),
+                    };
                 }
                 _ => {}
             }
         }
         self.epoch = prior_epoch + 1;
         if !matches!(self.phase, Phase::Done { .. }) && self.seq > 0 {
-            tracing::info!(epoch = self.epoch, seq = self.seq, "resuming from the journal");
-            self.phase = Phase::Resuming { pending: self.slot_robot.clone(), since: Instant::now() };
+            tracing::info!(
+                epoch = self.epoch,
+                seq = self.seq,
+                "resuming from the journal"
+            );
+            self.phase = Phase::Resuming {
+                pending: self.slot_robot.clone(),
+                since: Instant::now(),
+            };
         }
         Ok(())
     }
@@ -237,12 +283,27 @@ impl Master {
     /// Follows a slot's progress from a report (live, or replayed).
     pub(crate) fn track(&mut self, r: &Report) {
         match &r.kind {
-            ReportKind::StateStarted { slot, state, baseline } => {
+            ReportKind::StateStarted {
+                slot,
+                state,
+                baseline,
+            } => {
                 if let Some(s) = self.slots.get_mut(*slot as usize) {
-                    *s = SlotState { active: Some(*state), step: 0, baseline: Some(*baseline), since: Some(Instant::now()) };
+                    *s = SlotState {
+                        active: Some(*state),
+                        step: 0,
+                        baseline: Some(*baseline),
+                        since: Some(Instant::now()),
+                    };
                 }
             }
-            ReportKind::StepDone { slot, state, step, next_baseline, .. } => {
+            ReportKind::StepDone {
+                slot,
+                state,
+                step,
+                next_baseline,
+                ..
+            } => {
                 if let Some(s) = self.slots.get_mut(*slot as usize)
                     && s.active == Some(*state)
                 {
@@ -260,9 +321,19 @@ impl Master {
     }
 
     /// Publishes a decision (journaled durably first).
-    pub(crate) fn decide(&mut self, kind: DecisionKind, in_reply_to: Option<(String, u64)>) -> anyhow::Result<()> {
+    pub(crate) fn decide(
+        &mut self,
+        kind: DecisionKind,
+        in_reply_to: Option<(String, u64)>,
+    ) -> anyhow::Result<()> {
         self.seq += 1;
-        let d = Decision { program: self.hash, epoch: self.epoch, seq: self.seq, in_reply_to, kind };
+        let d = Decision {
+            program: self.hash,
+            epoch: self.epoch,
+            seq: self.seq,
+            in_reply_to,
+            kind,
+        };
         self.journal.append(Event::Decision(d.clone()))?;
         self.journal.sync()?;
         tracing::info!(seq = d.seq, kind = ?d.kind, "decision");
@@ -277,7 +348,9 @@ impl Master {
     pub(crate) fn authorize(&mut self, in_reply_to: Option<(String, u64)>) -> anyhow::Result<()> {
         let grants: Vec<Grant> = self.coord.grants();
         for g in &grants {
-            self.journal.append(Event::Fired { transition: g.transition })?;
+            self.journal.append(Event::Fired {
+                transition: g.transition,
+            })?;
         }
         let mut seen = std::collections::BTreeSet::new();
         for g in &grants {
@@ -285,9 +358,23 @@ impl Master {
         }
         let auths: Vec<Authorization> = grants
             .iter()
-            .map(|g| Authorization { robot: self.slot_robot[g.robot as usize].clone(), slot: g.robot, state: g.state, delay_ms: g.delay_ms })
+            .map(|g| Authorization {
+                robot: self.slot_robot[g.robot as usize].clone(),
+                slot: g.robot,
+                state: g.state,
+                delay_ms: g.delay_ms,
+            })
             .collect();
         if auths.is_empty() {
+            if self.coord.complete() {
+                // The last completion is answered by the end of the run itself, so
+                // the world stops on the same tick every time.
+                return self.finish_replying(
+                    true,
+                    "every robot finished its program".into(),
+                    in_reply_to,
+                );
+            }
             if in_reply_to.is_some() {
                 self.decide(DecisionKind::Ack, in_reply_to)?;
             }
@@ -302,11 +389,30 @@ impl Master {
 
     /// Ends the run.
     pub(crate) fn finish(&mut self, completed: bool, reason: String) -> anyhow::Result<()> {
+        self.finish_replying(completed, reason, None)
+    }
+
+    /// Ends the run, answering a report.
+    fn finish_replying(
+        &mut self,
+        completed: bool,
+        reason: String,
+        in_reply_to: Option<(String, u64)>,
+    ) -> anyhow::Result<()> {
         if matches!(self.phase, Phase::Done { .. }) {
             return Ok(());
         }
-        self.decide(DecisionKind::Stop { reason: reason.clone(), completed }, None)?;
-        self.journal.append(Event::Closed { completed, reason: reason.clone() })?;
+        self.decide(
+            DecisionKind::Stop {
+                reason: reason.clone(),
+                completed,
+            },
+            in_reply_to,
+        )?;
+        self.journal.append(Event::Closed {
+            completed,
+            reason: reason.clone(),
+        })?;
         self.journal.sync()?;
         tracing::info!(completed, %reason, "run over");
         self.phase = Phase::Done { completed, reason };
@@ -316,8 +422,15 @@ impl Master {
     fn beat(&mut self) {
         if self.last_beat.elapsed() >= Duration::from_millis(100) {
             self.last_beat = Instant::now();
-            let b = MasterBeat { program: self.hash, epoch: self.epoch, seq: self.seq };
-            let _ = self.session.put(self.keys.master_beat(), encode(Kind::MasterBeat, &b)).wait();
+            let b = MasterBeat {
+                program: self.hash,
+                epoch: self.epoch,
+                seq: self.seq,
+            };
+            let _ = self
+                .session
+                .put(self.keys.master_beat(), encode(Kind::MasterBeat, &b))
+                .wait();
         }
     }
 
@@ -373,7 +486,9 @@ impl Master {
             }
             In::Published(b) => {
                 if decode_program(&b).map(|(_, h)| h) != Ok(self.hash) {
-                    tracing::warn!("a different program was published while this one runs: ignored");
+                    tracing::warn!(
+                        "a different program was published while this one runs: ignored"
+                    );
                 }
             }
         }
@@ -385,17 +500,30 @@ impl Master {
         r.robot_type = rtype.to_string();
         r.token = up;
         if up {
-            self.journal.append(Event::RobotUp { robot: robot.into(), robot_type: rtype.into() })?;
+            self.journal.append(Event::RobotUp {
+                robot: robot.into(),
+                robot_type: rtype.into(),
+            })?;
         } else if let Some(slot) = self.slot_robot.iter().position(|s| s == robot)
             && !matches!(self.phase, Phase::Done { .. } | Phase::Assembling { .. })
         {
-            self.lose(slot as u16, robot, "its liveliness token went away (the agent died)")?;
+            self.lose(
+                slot as u16,
+                robot,
+                "its liveliness token went away (the agent died)",
+            )?;
         }
         Ok(())
     }
 
     fn known(&self, robot: &str) -> bool {
-        self.slot_robot.iter().any(|s| s == robot) || self.program.catalog.robots().iter().any(|(id, _)| id == robot)
+        self.slot_robot.iter().any(|s| s == robot)
+            || self
+                .program
+                .catalog
+                .robots()
+                .iter()
+                .any(|(id, _)| id == robot)
     }
 
     fn on_report(&mut self, r: Report) -> anyhow::Result<()> {
@@ -409,9 +537,15 @@ impl Master {
             tracing::warn!(robot = %r.robot, "refused a report from an unknown robot");
             return Ok(());
         }
-        let rtype = self.registry.get(&r.robot).map(|x| x.robot_type.clone()).unwrap_or_default();
+        let rtype = self
+            .registry
+            .get(&r.robot)
+            .map(|x| x.robot_type.clone())
+            .unwrap_or_default();
         let info = self.registry.entry(&r.robot, &rtype);
-        if r.incarnation < info.incarnation || (r.incarnation == info.incarnation && r.seq <= info.report_seq) {
+        if r.incarnation < info.incarnation
+            || (r.incarnation == info.incarnation && r.seq <= info.report_seq)
+        {
             self.refused.stale += 1;
             tracing::warn!(robot = %r.robot, seq = r.seq, incarnation = r.incarnation, "refused a stale report");
             return Ok(());
@@ -421,9 +555,15 @@ impl Master {
         info.report_seq = r.seq;
         info.last_report = Some(Instant::now());
         self.journal.append(Event::Report(r.clone()))?;
-        let serving = |m: &Master, slot: u16| m.slot_robot.get(slot as usize).is_some_and(|s| *s == r.robot);
+        let serving = |m: &Master, slot: u16| {
+            m.slot_robot
+                .get(slot as usize)
+                .is_some_and(|s| *s == r.robot)
+        };
         match &r.kind {
-            ReportKind::Joined { robot_type, slot, .. } => {
+            ReportKind::Joined {
+                robot_type, slot, ..
+            } => {
                 let info = self.registry.entry(&r.robot, robot_type);
                 info.robot_type = robot_type.clone();
                 info.joined = true;
@@ -439,7 +579,10 @@ impl Master {
                     self.registry.entry(&r.robot, robot_type).joined = false;
                     if !self.faults.contains(&reason) {
                         self.faults.push(reason.clone());
-                        self.journal.append(Event::Fault { robot: Some(r.robot.clone()), reason })?;
+                        self.journal.append(Event::Fault {
+                            robot: Some(r.robot.clone()),
+                            reason,
+                        })?;
                     }
                     return Ok(());
                 }
@@ -476,8 +619,16 @@ impl Master {
             ReportKind::Fault { reason, .. } => {
                 let reason = format!("{} reported: {reason}", r.robot);
                 self.faults.push(reason.clone());
-                self.journal.append(Event::Fault { robot: Some(r.robot.clone()), reason: reason.clone() })?;
-                self.decide(DecisionKind::Hold { reason: reason.clone() }, None)?;
+                self.journal.append(Event::Fault {
+                    robot: Some(r.robot.clone()),
+                    reason: reason.clone(),
+                })?;
+                self.decide(
+                    DecisionKind::Hold {
+                        reason: reason.clone(),
+                    },
+                    None,
+                )?;
                 self.finish(false, reason)?;
             }
         }
@@ -493,9 +644,20 @@ impl Master {
         let reason = format!("{robot} lost: {why}");
         tracing::warn!("{reason}");
         self.faults.push(reason.clone());
-        self.journal.append(Event::Fault { robot: Some(robot.into()), reason: reason.clone() })?;
-        if matches!(self.phase, Phase::Running | Phase::Resuming { .. } | Phase::Recovering { .. }) {
-            self.decide(DecisionKind::Hold { reason: reason.clone() }, None)?;
+        self.journal.append(Event::Fault {
+            robot: Some(robot.into()),
+            reason: reason.clone(),
+        })?;
+        if matches!(
+            self.phase,
+            Phase::Running | Phase::Resuming { .. } | Phase::Recovering { .. }
+        ) {
+            self.decide(
+                DecisionKind::Hold {
+                    reason: reason.clone(),
+                },
+                None,
+            )?;
         }
         crate::recovery::on_loss(self, slot, robot)
     }
@@ -510,12 +672,18 @@ impl Master {
                     .iter()
                     .enumerate()
                     .filter(|(_, id)| {
-                        self.registry.get(id).is_some_and(|r| !r.lost && r.last_heartbeat.is_some_and(|t| t.elapsed() > deadline))
+                        self.registry.get(id).is_some_and(|r| {
+                            !r.lost && r.last_heartbeat.is_some_and(|t| t.elapsed() > deadline)
+                        })
                     })
                     .map(|(i, id)| (i as u16, id.clone()))
                     .collect();
                 for (slot, id) in lost {
-                    self.lose(slot, &id, &format!("no heartbeat for {} ms", deadline.as_millis()))?;
+                    self.lose(
+                        slot,
+                        &id,
+                        &format!("no heartbeat for {} ms", deadline.as_millis()),
+                    )?;
                 }
                 crate::recovery::tick(self)?;
             }

@@ -8,9 +8,13 @@ fn phase_name(p: &Phase) -> Value {
     match p {
         Phase::Assembling { .. } => json!({"phase": "assembling"}),
         Phase::Running => json!({"phase": "running"}),
-        Phase::Recovering { lost, stage, .. } => json!({"phase": "recovering", "lost": lost, "stage": format!("{stage:?}")}),
+        Phase::Recovering { lost, stage, .. } => {
+            json!({"phase": "recovering", "lost": lost, "stage": format!("{stage:?}")})
+        }
         Phase::Resuming { pending, .. } => json!({"phase": "resuming", "waiting_for": pending}),
-        Phase::Done { completed, reason } => json!({"phase": "done", "completed": completed, "reason": reason}),
+        Phase::Done { completed, reason } => {
+            json!({"phase": "done", "completed": completed, "reason": reason})
+        }
     }
 }
 
@@ -29,7 +33,6 @@ pub fn json(m: &Master) -> Value {
             None => "absent",
             Some(r) if r.lost => "lost",
             Some(r) if !r.token => "absent",
-            Some(r) if r.holding => "holding",
             Some(_) => "ok",
         };
         robots.push(json!({
@@ -42,6 +45,7 @@ pub fn json(m: &Master) -> Value {
             "since_s": ago(s.since),
             "done": m.coord.done(slot as u16),
             "health": health,
+            "holding": info.map(|r| r.holding),
             "last_report_s": info.and_then(|r| ago(r.last_report)),
             "last_heartbeat_s": info.and_then(|r| ago(r.last_heartbeat)),
             "incarnation": info.map(|r| r.incarnation),

@@ -10,7 +10,8 @@
 //! robot, as a flip's arc requires.
 
 use manyhands_basic_nodes::payload::{
-    BaseCommand, CommandFrame, GripperCommand, LiftCommand, SensorFrame, Stamp, gripper_mode, lift_mode,
+    BaseCommand, CommandFrame, GripperCommand, LiftCommand, SensorFrame, Stamp, gripper_mode,
+    lift_mode,
 };
 use manyhands_shared::program::{Action, Cmp, LiftTarget, RobotState, Sensor, StopEvent};
 
@@ -49,6 +50,8 @@ pub struct Baseline {
     pub distance_m: f32,
     /// Forward load, N.
     pub load_n: f32,
+    /// Lift motor force, N.
+    pub lift_load_n: f32,
     /// Time, ns.
     pub time_ns: u64,
 }
@@ -63,6 +66,7 @@ impl Baseline {
             opening_m: f.opening.opening_m,
             distance_m: f.range.distance_m,
             load_n: f.load.forward_n,
+            lift_load_n: f.load.vertical_n,
             time_ns: f.stamp().time_ns,
         }
     }
@@ -75,6 +79,7 @@ impl Baseline {
             Sensor::Travelled => self.travelled_m,
             Sensor::Distance => self.distance_m as f64,
             Sensor::Load => self.load_n as f64,
+            Sensor::LiftLoad => self.lift_load_n as f64,
         }
     }
 }
@@ -116,13 +121,32 @@ fn sensor(f: &SensorFrame, s: Sensor) -> f64 {
 impl StateRun {
     /// Starts `state` at its first step.
     pub fn new(state: RobotState, site: Site) -> StateRun {
-        StateRun { state, site, step: 0, baseline: None, still: None, done: false }
+        StateRun {
+            state,
+            site,
+            step: 0,
+            baseline: None,
+            still: None,
+            done: false,
+        }
     }
 
     /// Resumes `state` at `step` with a known baseline (after a restart).
-    pub fn resume(state: RobotState, site: Site, step: usize, baseline: Option<Baseline>) -> StateRun {
+    pub fn resume(
+        state: RobotState,
+        site: Site,
+        step: usize,
+        baseline: Option<Baseline>,
+    ) -> StateRun {
         let n = state.steps.len();
-        StateRun { state, site, step: step.min(n), baseline, still: None, done: step >= n }
+        StateRun {
+            state,
+            site,
+            step: step.min(n),
+            baseline,
+            still: None,
+            done: step >= n,
+        }
     }
 
     /// The state.
@@ -149,31 +173,59 @@ impl StateRun {
 
     fn reached(&self, f: &SensorFrame, actions: &[Action]) -> bool {
         actions.iter().all(|a| match a {
-            Action::OpenGripper { opening_m } => f.opening.opening_m >= opening_m - REACH_TOLERANCE_M,
-            Action::LiftTo { target } => !self.site.has_lift || (f.lift.height_m - self.lift_target(target)).abs() <= REACH_TOLERANCE_M,
+            Action::OpenGripper { opening_m } => {
+                f.opening.opening_m >= opening_m - REACH_TOLERANCE_M
+            }
+            Action::LiftTo { target } => {
+                !self.site.has_lift
+                    || (f.lift.height_m - self.lift_target(target)).abs() <= REACH_TOLERANCE_M
+            }
             _ => true,
         })
     }
 
-    fn fired(&mut self, f: &SensorFrame, until: &StopEvent, actions: &[Action], base: &Baseline) -> bool {
+    fn fired(
+        &mut self,
+        f: &SensorFrame,
+        until: &StopEvent,
+        actions: &[Action],
+        base: &Baseline,
+    ) -> bool {
         match until {
             StopEvent::Contact => f.contact.touching == 1,
-            StopEvent::Value { sensor: s, cmp, value } => match cmp {
+            StopEvent::Value {
+                sensor: s,
+                cmp,
+                value,
+            } => match cmp {
                 Cmp::AtLeast => sensor(f, *s) >= *value as f64,
                 Cmp::AtMost => sensor(f, *s) <= *value as f64,
             },
             StopEvent::Changed { sensor: s, by } => {
                 let d = sensor(f, *s) - base.value(*s);
                 // A rise that would pass the top of the lift ends at the top.
-                let at_top = *s == Sensor::LiftHeight && *by > 0.0 && f.lift.height_m >= self.site.lift_travel_m - 0.01;
-                at_top || if *by >= 0.0 { d >= *by as f64 - 1e-4 } else { d <= *by as f64 + 1e-4 }
+                let at_top = *s == Sensor::LiftHeight
+                    && *by > 0.0
+                    && f.lift.height_m >= self.site.lift_travel_m - 0.01;
+                at_top
+                    || if *by >= 0.0 {
+                        d >= *by as f64 - 1e-4
+                    } else {
+                        d <= *by as f64 + 1e-4
+                    }
             }
             StopEvent::ForceAbove { newtons } => f.jaw_force.force_n >= *newtons,
             StopEvent::ForceBelow { newtons } => f.jaw_force.force_n <= *newtons,
             StopEvent::Distance { metres } => f.range.distance_m <= *metres,
             StopEvent::Reached => self.reached(f, actions),
-            StopEvent::Timeout { ms } => f.stamp().time_ns.saturating_sub(base.time_ns) >= *ms as u64 * 1_000_000,
-            StopEvent::Stalled { sensor: s, within, ms } => {
+            StopEvent::Timeout { ms } => {
+                f.stamp().time_ns.saturating_sub(base.time_ns) >= *ms as u64 * 1_000_000
+            }
+            StopEvent::Stalled {
+                sensor: s,
+                within,
+                ms,
+            } => {
                 let (v, now) = (sensor(f, *s), f.stamp().time_ns);
                 match self.still {
                     Some((v0, _)) if (v - v0).abs() > *within as f64 => {
@@ -188,16 +240,30 @@ impl StateRun {
                 }
             }
             // Every event is evaluated (a `stalled` one keeps watching).
-            StopEvent::AnyOf { events } => events.iter().fold(false, |any, e| self.fired(f, e, actions, base) | any),
+            StopEvent::AnyOf { events } => events
+                .iter()
+                .fold(false, |any, e| self.fired(f, e, actions, base) | any),
         }
     }
 
     /// The commands that keep everything where it is.
     pub fn hold(stamp: Stamp) -> CommandFrame {
         CommandFrame {
-            base: BaseCommand { stamp, v_mps: 0.0, w_radps: 0.0 },
-            lift: LiftCommand { stamp, mode: lift_mode::HOLD, value: 0.0 },
-            gripper: GripperCommand { stamp, mode: gripper_mode::HOLD, value: 0.0 },
+            base: BaseCommand {
+                stamp,
+                v_mps: 0.0,
+                w_radps: 0.0,
+            },
+            lift: LiftCommand {
+                stamp,
+                mode: lift_mode::HOLD,
+                value: 0.0,
+            },
+            gripper: GripperCommand {
+                stamp,
+                mode: gripper_mode::HOLD,
+                value: 0.0,
+            },
         }
     }
 
@@ -206,23 +272,52 @@ impl StateRun {
         let mut c = StateRun::hold(stamp);
         for a in actions {
             match a {
-                Action::OpenGripper { opening_m } => c.gripper = GripperCommand { stamp, mode: gripper_mode::OPEN, value: *opening_m },
-                Action::CloseGripper { force_n } => c.gripper = GripperCommand { stamp, mode: gripper_mode::CLOSE, value: *force_n },
+                Action::OpenGripper { opening_m } => {
+                    c.gripper = GripperCommand {
+                        stamp,
+                        mode: gripper_mode::OPEN,
+                        value: *opening_m,
+                    }
+                }
+                Action::CloseGripper { force_n } => {
+                    c.gripper = GripperCommand {
+                        stamp,
+                        mode: gripper_mode::CLOSE,
+                        value: *force_n,
+                    }
+                }
                 Action::LiftTo { target } => {
-                    c.lift = LiftCommand { stamp, mode: lift_mode::POSITION, value: self.lift_target(target) };
+                    c.lift = LiftCommand {
+                        stamp,
+                        mode: lift_mode::POSITION,
+                        value: self.lift_target(target),
+                    };
                 }
                 Action::Lift { speed_mps, comply } => {
-                    c.lift = LiftCommand { stamp, mode: lift_mode::VELOCITY, value: *speed_mps };
+                    c.lift = LiftCommand {
+                        stamp,
+                        mode: lift_mode::VELOCITY,
+                        value: *speed_mps,
+                    };
                     if *comply {
                         let load = f.load.forward_n;
-                        let beyond = if load.abs() <= ADMITTANCE_DEADBAND_N { 0.0 } else { load - ADMITTANCE_DEADBAND_N * load.signum() };
-                        c.base.v_mps += (beyond * ADMITTANCE_MPS_PER_N).clamp(-ADMITTANCE_MAX_MPS, ADMITTANCE_MAX_MPS);
+                        let beyond = if load.abs() <= ADMITTANCE_DEADBAND_N {
+                            0.0
+                        } else {
+                            load - ADMITTANCE_DEADBAND_N * load.signum()
+                        };
+                        c.base.v_mps += (beyond * ADMITTANCE_MPS_PER_N)
+                            .clamp(-ADMITTANCE_MAX_MPS, ADMITTANCE_MAX_MPS);
                     }
                 }
                 Action::Drive { speed_mps } => c.base.v_mps = *speed_mps,
                 Action::Turn { rate_radps } => c.base.w_radps = *rate_radps,
                 Action::Push { force_n, speed_mps } => {
-                    c.base.v_mps = if -f.load.forward_n < *force_n { *speed_mps } else { 0.0 };
+                    c.base.v_mps = if -f.load.forward_n < *force_n {
+                        *speed_mps
+                    } else {
+                        0.0
+                    };
                 }
                 Action::Hold | Action::Support | Action::Wait => {}
             }
@@ -251,7 +346,13 @@ impl StateRun {
             return (StateRun::hold(stamp), Progress::StepDone(idx));
         }
         if stamp.time_ns.saturating_sub(base.time_ns) > step.timeout_ms as u64 * 1_000_000 {
-            return (StateRun::hold(stamp), Progress::TimedOut { step: self.step, event: format!("{:?}", step.until) });
+            return (
+                StateRun::hold(stamp),
+                Progress::TimedOut {
+                    step: self.step,
+                    event: format!("{:?}", step.until),
+                },
+            );
         }
         (self.commands(f, &step.actions), Progress::Running)
     }

@@ -14,7 +14,9 @@ use manyhands_fleet_bus::zenoh::{Session, Wait};
 use manyhands_fleet_bus::{LEASE_MS, Role, open};
 use manyhands_shared::keys::FleetKeys;
 use manyhands_shared::program::ProgramHash;
-use manyhands_shared::protocol::{Decision, Heartbeat, Kind, MasterBeat, RefusedCounts, Report, decode, encode};
+use manyhands_shared::protocol::{
+    Decision, Heartbeat, Kind, MasterBeat, RefusedCounts, Report, decode, encode,
+};
 
 /// Something from the bus for the control loop.
 #[derive(Debug, Clone)]
@@ -51,47 +53,91 @@ pub struct Bus {
     robot: String,
     _token: manyhands_fleet_bus::zenoh::liveliness::LivelinessToken,
     out: Sender<Vec<u8>>,
+    /// Ends this bus's threads (not the agent: a bus can be replaced).
+    quit: Arc<AtomicBool>,
+    /// The waker thread, which owns an iceoryx2 node: joined on drop, so the node
+    /// is gone (and its files removed) before the process exits.
+    waker: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Drop for Bus {
+    fn drop(&mut self) {
+        self.quit.store(true, Ordering::Relaxed);
+        if let Some(h) = self.waker.take() {
+            let _ = h.join();
+        }
+    }
 }
 
 impl std::fmt::Debug for Bus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Bus").field("robot", &self.robot).finish_non_exhaustive()
+        f.debug_struct("Bus")
+            .field("robot", &self.robot)
+            .finish_non_exhaustive()
     }
 }
 
-/// Opens the bus for robot `robot` of type `robot_type`. Inbound messages go to the
-/// returned receiver, each followed by a wake of the control loop.
+/// Who an agent is on the bus.
+#[derive(Debug, Clone, Copy)]
+pub struct Identity<'a> {
+    /// The run (iceoryx2 prefix).
+    pub run: &'a str,
+    /// The robot's id.
+    pub robot: &'a str,
+    /// The robot's catalog type.
+    pub robot_type: &'a str,
+    /// The agent's incarnation.
+    pub incarnation: u64,
+}
+
+/// Opens the bus for `who`, running `program`. Inbound messages go to the returned
+/// receiver, each followed by a wake of the control loop.
 pub fn connect(
     role: &Role,
     keys: FleetKeys,
-    run: &str,
-    robot: &str,
-    robot_type: &str,
+    who: Identity<'_>,
     shared: Arc<Shared>,
     program: ProgramHash,
-    incarnation: u64,
 ) -> anyhow::Result<(Bus, Receiver<Inbound>)> {
+    let Identity {
+        run,
+        robot,
+        robot_type,
+        incarnation,
+    } = who;
     let session = open(role, LEASE_MS)?;
     let (tx_in, rx_in) = channel::<Inbound>();
     let (tx_wake, rx_wake) = channel::<Inbound>();
     // The waker thread owns the iceoryx2 notifier (ports are not Send).
     let (run_s, robot_s) = (run.to_string(), robot.to_string());
-    let stop_w = shared.clone();
-    std::thread::Builder::new().name("waker".into()).spawn(move || {
-        let waker = match Waker::new(&run_s, &robot_s) {
-            Ok(w) => w,
-            Err(e) => {
-                tracing::error!(error = %e, "cannot create the waker");
-                return;
+    let quit = Arc::new(AtomicBool::new(false));
+    let quit_w = quit.clone();
+    let waker = std::thread::Builder::new()
+        .name("waker".into())
+        .spawn(move || {
+            let waker = match Waker::new(&run_s, &robot_s) {
+                Ok(w) => w,
+                Err(e) => {
+                    tracing::error!(error = %e, "cannot create the waker");
+                    return;
+                }
+            };
+            loop {
+                match rx_wake.recv_timeout(Duration::from_millis(50)) {
+                    Ok(m) => {
+                        if tx_in.send(m).is_err() {
+                            break;
+                        }
+                        let _ = waker.wake();
+                    }
+                    Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                    Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+                }
+                if quit_w.load(Ordering::Relaxed) {
+                    break;
+                }
             }
-        };
-        while let Ok(m) = rx_wake.recv() {
-            if tx_in.send(m).is_err() || stop_w.stop.load(Ordering::Relaxed) {
-                break;
-            }
-            let _ = waker.wake();
-        }
-    })?;
+        })?;
 
     let tx = tx_wake.clone();
     session
@@ -140,33 +186,49 @@ pub fn connect(
     let (out, rx_out) = channel::<Vec<u8>>();
     let pub_session = session.clone();
     let report_key = keys.report(robot);
-    std::thread::Builder::new().name("reports".into()).spawn(move || {
-        while let Ok(bytes) = rx_out.recv() {
-            if let Err(e) = pub_session.put(&report_key, bytes).wait() {
-                tracing::warn!(error = %e, "report not sent");
+    std::thread::Builder::new()
+        .name("reports".into())
+        .spawn(move || {
+            while let Ok(bytes) = rx_out.recv() {
+                if let Err(e) = pub_session.put(&report_key, bytes).wait() {
+                    tracing::warn!(error = %e, "report not sent");
+                }
             }
-        }
-    })?;
+        })?;
     // Heartbeats every 100 ms.
     let hb_session = session.clone();
     let hb_key = keys.heartbeat(robot);
     let robot_hb = robot.to_string();
-    std::thread::Builder::new().name("heartbeat".into()).spawn(move || {
-        while !shared.stop.load(Ordering::Relaxed) {
-            let hb = Heartbeat {
-                program,
-                robot: robot_hb.clone(),
-                incarnation,
-                decision_seq: shared.decision_seq.load(Ordering::Relaxed),
-                tick: shared.tick.load(Ordering::Relaxed),
-                holding: shared.holding.load(Ordering::Relaxed),
-                refused: shared.refused.lock().map(|r| *r).unwrap_or_default(),
-            };
-            let _ = hb_session.put(&hb_key, encode(Kind::Heartbeat, &hb)).wait();
-            std::thread::sleep(Duration::from_millis(100));
-        }
-    })?;
-    Ok((Bus { session, keys, robot: robot.to_string(), _token: token, out }, rx_in))
+    let quit_hb = quit.clone();
+    std::thread::Builder::new()
+        .name("heartbeat".into())
+        .spawn(move || {
+            while !shared.stop.load(Ordering::Relaxed) && !quit_hb.load(Ordering::Relaxed) {
+                let hb = Heartbeat {
+                    program,
+                    robot: robot_hb.clone(),
+                    incarnation,
+                    decision_seq: shared.decision_seq.load(Ordering::Relaxed),
+                    tick: shared.tick.load(Ordering::Relaxed),
+                    holding: shared.holding.load(Ordering::Relaxed),
+                    refused: shared.refused.lock().map(|r| *r).unwrap_or_default(),
+                };
+                let _ = hb_session.put(&hb_key, encode(Kind::Heartbeat, &hb)).wait();
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        })?;
+    Ok((
+        Bus {
+            session,
+            keys,
+            robot: robot.to_string(),
+            _token: token,
+            out,
+            quit,
+            waker: Some(waker),
+        },
+        rx_in,
+    ))
 }
 
 impl Bus {
@@ -191,7 +253,10 @@ impl Bus {
                 }
             }
             if std::time::Instant::now() >= deadline {
-                anyhow::bail!("no master answered {} within {within:?}", self.keys.program_get());
+                anyhow::bail!(
+                    "no master answered {} within {within:?}",
+                    self.keys.program_get()
+                );
             }
         }
     }

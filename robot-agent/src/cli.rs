@@ -16,7 +16,7 @@ use manyhands_shared::keys::{FleetKeys, agent_node};
 use manyhands_shared::program::{RobotState, decode_program};
 
 use crate::behavior::Site;
-use crate::bus::{Shared, connect};
+use crate::bus::{Identity, Shared, connect};
 use crate::control::{Control, Ending, run};
 
 /// Run one robot's part of a fleet program.
@@ -91,34 +91,56 @@ enum Command {
 }
 
 fn incarnation() -> u64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
 }
 
 fn run_agent(a: RunArgs) -> Result<ExitCode> {
     manyhands_shared::keys::check_name("--run-id", &a.run_id).map_err(anyhow::Error::msg)?;
     manyhands_shared::keys::check_name("--robot", &a.robot).map_err(anyhow::Error::msg)?;
+    let _cleanup = manyhands_basic_nodes::config::RunCleanup::new(&a.run_id);
     let shared = Arc::new(Shared::default());
     crate::signals::install(shared.stop.clone())?;
     let fleet = a.fleet.clone().unwrap_or_else(|| a.run_id.clone());
     let keys = FleetKeys::new(&fleet);
     let role = match &a.listen {
-        Some(l) => Role::Remote { listen: vec![l.clone()], connect: a.connect.clone() },
-        None => Role::Member { connect: a.connect.clone() },
+        Some(l) => Role::Remote {
+            listen: vec![l.clone()],
+            connect: a.connect.clone(),
+        },
+        None => Role::Member {
+            connect: a.connect.clone(),
+        },
     };
     // The program: from a file, else fetched; the hash is checked against the master's.
     let file_bytes = match &a.program {
         Some(p) => Some(std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?),
         None => None,
     };
-    let file_hash = match &file_bytes {
-        Some(b) => Some(decode_program(b).with_context(|| "the program file is refused")?.1),
-        None => None,
+    let file_hash = match (&file_bytes, &a.program) {
+        (Some(b), Some(p)) => Some(
+            decode_program(b)
+                .with_context(|| format!("{}: the program file is refused", p.display()))?
+                .1,
+        ),
+        _ => None,
     };
     let inc = incarnation();
     let placeholder = file_hash.unwrap_or(manyhands_shared::program::ProgramHash([0; 32]));
-    let (bus, inbox) = connect(&role, keys.clone(), &a.run_id, &a.robot, &a.robot_type, shared.clone(), placeholder, inc)?;
-    let master_bytes = bus.fetch_program(Duration::from_secs(30)).context("cannot get the program from the master")?;
-    let (master_program, master_hash) = decode_program(&master_bytes).context("the master's program is refused")?;
+    let who = Identity {
+        run: &a.run_id,
+        robot: &a.robot,
+        robot_type: &a.robot_type,
+        incarnation: inc,
+    };
+    let (bus, inbox) = connect(&role, keys.clone(), who, shared.clone(), placeholder)?;
+    let master_bytes = bus
+        .fetch_program(Duration::from_secs(30))
+        .context("cannot get the program from the master")?;
+    let (master_program, master_hash) =
+        decode_program(&master_bytes).context("the master's program is refused")?;
     if let Some(h) = file_hash
         && h != master_hash
     {
@@ -131,7 +153,7 @@ fn run_agent(a: RunArgs) -> Result<ExitCode> {
     if file_hash.is_none() && placeholder != master_hash {
         // Heartbeats carry the hash: restart them with the right one by reconnecting.
         drop(bus);
-        let (bus2, inbox2) = connect(&role, keys, &a.run_id, &a.robot, &a.robot_type, shared.clone(), master_hash, inc)?;
+        let (bus2, inbox2) = connect(&role, keys, who, shared.clone(), master_hash)?;
         return serve(a, bus2, inbox2, master_program, master_hash, shared, inc);
     }
     serve(a, bus, inbox, master_program, master_hash, shared, inc)
@@ -149,7 +171,12 @@ fn serve(
     let spec = program
         .catalog
         .get(&a.robot_type)
-        .with_context(|| format!("robot type {:?} is not in the program's catalog", a.robot_type))?
+        .with_context(|| {
+            format!(
+                "robot type {:?} is not in the program's catalog",
+                a.robot_type
+            )
+        })?
         .clone();
     if let Some(i) = program.robot_index(&a.robot)
         && program.robots[i].robot_type != a.robot_type
@@ -162,13 +189,25 @@ fn serve(
             program.robots[i].robot_type
         );
     }
-    let site = Site { grasp_height_m: a.site.grasp_height_m, has_lift: spec.has_lift(), lift_travel_m: spec.lift_travel_m() as f32 };
+    let site = Site {
+        grasp_height_m: a.site.grasp_height_m,
+        has_lift: spec.has_lift(),
+        lift_travel_m: spec.lift_travel_m() as f32,
+    };
     let program = Arc::new(program);
     let iox = node(&a.run_id, &agent_node(&a.robot))?;
     let nodes = ControllerNodes::open(&iox, &a.robot)?;
     let mut control = Control::new(&a.robot, program, hash, site, inc);
     tracing::info!(robot = %a.robot, slot = ?control.slot(), program = %hash.short(), "agent running");
-    let ending = run(&iox, &nodes, &bus, &inbox, &mut control, &shared, &a.robot, &a.robot_type)?;
+    let ending = run(
+        &iox,
+        &nodes,
+        &bus,
+        &inbox,
+        &mut control,
+        &shared,
+        &a.robot_type,
+    )?;
     shared.stop.store(true, Ordering::Relaxed);
     tracing::info!(robot = %a.robot, ?ending, refused = ?control.refused(), "agent ending");
     // Hold the robot on the way out: one last hold command is the motors' default.
@@ -176,7 +215,10 @@ fn serve(
     drop(iox);
     bus.close();
     Ok(match ending {
-        Ending::Stopped { completed: true, .. } | Ending::Interrupted => ExitCode::SUCCESS,
+        Ending::Stopped {
+            completed: true, ..
+        }
+        | Ending::Interrupted => ExitCode::SUCCESS,
         Ending::Stopped { .. } => ExitCode::from(2),
     })
 }
@@ -184,23 +226,33 @@ fn serve(
 fn run_script(a: ScriptArgs) -> Result<ExitCode> {
     let stop = Arc::new(AtomicBool::new(false));
     crate::signals::install(stop.clone())?;
-    let text = std::fs::read_to_string(&a.states).with_context(|| format!("cannot read {}", a.states.display()))?;
-    let states: Vec<RobotState> = serde_json::from_str(&text).with_context(|| format!("{}: not a JSON list of states", a.states.display()))?;
-    let site = Site { grasp_height_m: a.site.grasp_height_m, has_lift: a.lift_travel_m > 0.0, lift_travel_m: a.lift_travel_m };
+    let text = std::fs::read_to_string(&a.states)
+        .with_context(|| format!("cannot read {}", a.states.display()))?;
+    let states: Vec<RobotState> = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a JSON list of states", a.states.display()))?;
+    let site = Site {
+        grasp_height_m: a.site.grasp_height_m,
+        has_lift: a.lift_travel_m > 0.0,
+        lift_travel_m: a.lift_travel_m,
+    };
     let outcome = crate::script::run(&a.run_id, &a.robot, states, site, &stop)?;
     if let Some(p) = &a.outcome {
-        std::fs::write(p, serde_json::to_vec(&outcome)?).with_context(|| format!("cannot write {}", p.display()))?;
+        std::fs::write(p, serde_json::to_vec(&outcome)?)
+            .with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(ExitCode::SUCCESS)
 }
 
 /// Runs the command line; the binary's whole `main`.
 pub fn main() -> ExitCode {
-    let _ = tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(
-        tracing_subscriber::EnvFilter::try_from_env("MANYHANDS_LOG").unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn")),
-    ).try_init();
+    let cli = Cli::parse();
+    let robot = match &cli.command {
+        Command::Run(a) => a.robot.clone(),
+        Command::Script(a) => a.robot.clone(),
+    };
+    manyhands_telemetry::init(&format!("agent-{robot}"));
     manyhands_basic_nodes::config::quiet_logs();
-    let r = match Cli::parse().command {
+    let r = match cli.command {
         Command::Run(a) => run_agent(a),
         Command::Script(a) => run_script(a),
     };

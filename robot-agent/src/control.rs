@@ -13,7 +13,7 @@ use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 use manyhands_basic_nodes::iceoryx2::prelude::*;
-use manyhands_basic_nodes::payload::{Answer, SensorFrame, answer_flags};
+use manyhands_basic_nodes::payload::{Answer, SensorFrame, answer_flags, hold_reason};
 use manyhands_basic_nodes::services::drain;
 use manyhands_basic_nodes::wake::wake_listener;
 use manyhands_basic_nodes::{ControllerNodes, PortError};
@@ -48,6 +48,7 @@ fn to_wire(b: Baseline) -> StepBaseline {
         opening_m: b.opening_m,
         distance_m: b.distance_m,
         load_n: b.load_n,
+        lift_load_n: b.lift_load_n,
         time_ns: b.time_ns,
     }
 }
@@ -60,6 +61,7 @@ fn from_wire(b: StepBaseline) -> Baseline {
         opening_m: b.opening_m,
         distance_m: b.distance_m,
         load_n: b.load_n,
+        lift_load_n: b.lift_load_n,
         time_ns: b.time_ns,
     }
 }
@@ -102,7 +104,13 @@ pub struct Control {
 
 impl Control {
     /// A loop for `robot` running `program` (it serves `slot`, or stands by).
-    pub fn new(robot: &str, program: Arc<FleetProgram>, hash: ProgramHash, site: Site, incarnation: u64) -> Control {
+    pub fn new(
+        robot: &str,
+        program: Arc<FleetProgram>,
+        hash: ProgramHash,
+        site: Site,
+        incarnation: u64,
+    ) -> Control {
         let slot = program.robot_index(robot).map(|i| i as u16);
         Control {
             robot: robot.to_string(),
@@ -157,9 +165,17 @@ impl Control {
 
     fn begin(&mut self, slot: u16, state: u16, delay_ms: u32, catch_up: bool) {
         let st = self.program.machines[slot as usize].states[state as usize].clone();
-        let start_at = (delay_ms > 0).then(|| self.last_stamp.time_ns + delay_ms as u64 * 1_000_000);
+        let start_at =
+            (delay_ms > 0).then(|| self.last_stamp.time_ns + delay_ms as u64 * 1_000_000);
         tracing::info!(robot = %self.robot, state = %st.name, catch_up, "state authorized");
-        self.active = Some(Active { slot, state, run: StateRun::new(st, self.site), start_at_ns: start_at, started: false, catch_up });
+        self.active = Some(Active {
+            slot,
+            state,
+            run: StateRun::new(st, self.site),
+            start_at_ns: start_at,
+            started: false,
+            catch_up,
+        });
     }
 
     /// Handles one message from the bus.
@@ -207,10 +223,15 @@ impl Control {
                     DecisionKind::Start => self.ready = true,
                     DecisionKind::Authorize(list) => {
                         self.ready = true;
-                        let mine: Vec<_> = list.into_iter().filter(|a| a.robot == self.robot).collect();
+                        let mine: Vec<_> =
+                            list.into_iter().filter(|a| a.robot == self.robot).collect();
                         for a in mine {
                             self.slot = Some(a.slot);
-                            if self.active.as_ref().is_some_and(|x| x.slot == a.slot && x.state == a.state) {
+                            if self
+                                .active
+                                .as_ref()
+                                .is_some_and(|x| x.slot == a.slot && x.state == a.state)
+                            {
                                 continue;
                             }
                             self.begin(a.slot, a.state, a.delay_ms, false);
@@ -222,7 +243,15 @@ impl Control {
                         self.held = true;
                     }
                     DecisionKind::Resume => self.held = false,
-                    DecisionKind::Resync { robot, slot, catch_up, state, start, step, baseline } if robot == self.robot => {
+                    DecisionKind::Resync {
+                        robot,
+                        slot,
+                        catch_up,
+                        state,
+                        start,
+                        step,
+                        baseline,
+                    } if robot == self.robot => {
                         tracing::info!(robot = %self.robot, slot, state, step, catch_up = ?catch_up, "resync");
                         self.ready = true;
                         self.slot = Some(slot);
@@ -266,7 +295,11 @@ impl Control {
     }
 
     /// One tick: commands and the answer for `frame`.
-    pub fn on_tick(&mut self, bus: &Bus, frame: &SensorFrame) -> (manyhands_basic_nodes::payload::CommandFrame, Answer) {
+    pub fn on_tick(
+        &mut self,
+        bus: &Bus,
+        frame: &SensorFrame,
+    ) -> (manyhands_basic_nodes::payload::CommandFrame, Answer) {
         let stamp = frame.stamp();
         self.last_stamp = stamp;
         let mut cmd = StateRun::hold(stamp);
@@ -279,7 +312,14 @@ impl Control {
                     a.started = true;
                     let (slot, state) = (a.slot, a.state);
                     if !a.catch_up {
-                        self.report(bus, ReportKind::StateStarted { slot, state, baseline: to_wire(Baseline::of(frame)) });
+                        self.report(
+                            bus,
+                            ReportKind::StateStarted {
+                                slot,
+                                state,
+                                baseline: to_wire(Baseline::of(frame)),
+                            },
+                        );
                     }
                 }
                 let (c, progress) = a.run.tick(frame);
@@ -290,7 +330,13 @@ impl Control {
                         let event = format!("{:?}", a.run.state().steps[i].until);
                         self.report(
                             bus,
-                            ReportKind::StepDone { slot: a.slot, state: a.state, step: i as u16, event, next_baseline: to_wire(Baseline::of(frame)) },
+                            ReportKind::StepDone {
+                                slot: a.slot,
+                                state: a.state,
+                                step: i as u16,
+                                event,
+                                next_baseline: to_wire(Baseline::of(frame)),
+                            },
                         );
                         self.active = Some(a);
                     }
@@ -298,13 +344,20 @@ impl Control {
                         if a.catch_up {
                             tracing::info!(robot = %self.robot, state = a.state, "caught up a state");
                             self.next_catch_up();
-                            if self.catch_up.is_empty() && !self.active.as_ref().is_some_and(|x| x.catch_up) {
-                                if let Some(slot) = self.caught_up_pending.take() {
-                                    self.report(bus, ReportKind::CaughtUp { slot });
-                                }
+                            if self.catch_up.is_empty()
+                                && !self.active.as_ref().is_some_and(|x| x.catch_up)
+                                && let Some(slot) = self.caught_up_pending.take()
+                            {
+                                self.report(bus, ReportKind::CaughtUp { slot });
                             }
                         } else {
-                            let seq = self.report(bus, ReportKind::StateCompleted { slot: a.slot, state: a.state });
+                            let seq = self.report(
+                                bus,
+                                ReportKind::StateCompleted {
+                                    slot: a.slot,
+                                    state: a.state,
+                                },
+                            );
                             self.awaiting = Some(seq);
                         }
                     }
@@ -336,7 +389,32 @@ impl Control {
             flags |= answer_flags::AWAITING;
         }
         self.answered_tick = Some(stamp.tick);
-        (cmd, Answer { stamp, decision_seq: self.decision_seq, flags, pid: std::process::id() })
+        (
+            cmd,
+            Answer {
+                stamp,
+                decision_seq: self.decision_seq,
+                flags,
+                pid: std::process::id(),
+            },
+        )
+    }
+
+    /// The answer to a start-gate frame: flags only.
+    pub fn gate_answer(&self, stamp: manyhands_basic_nodes::payload::Stamp) -> Answer {
+        let mut flags = 0;
+        if self.ready {
+            flags |= answer_flags::READY;
+        }
+        if self.slot.is_none() {
+            flags |= answer_flags::STANDBY;
+        }
+        Answer {
+            stamp,
+            decision_seq: self.decision_seq,
+            flags,
+            pid: std::process::id(),
+        }
     }
 
     /// The answer to re-send for the tick already answered (after a decision came in).
@@ -355,7 +433,12 @@ impl Control {
             if self.ending.is_some() {
                 flags |= answer_flags::DONE;
             }
-            Answer { stamp: self.last_stamp, decision_seq: self.decision_seq, flags, pid: std::process::id() }
+            Answer {
+                stamp: self.last_stamp,
+                decision_seq: self.decision_seq,
+                flags,
+                pid: std::process::id(),
+            }
         })
     }
 
@@ -388,24 +471,50 @@ pub fn run(
     inbox: &Receiver<Inbound>,
     control: &mut Control,
     shared: &Arc<Shared>,
-    robot: &str,
     robot_type: &str,
 ) -> Result<Ending, PortError> {
-    let wake = wake_listener(node, robot)?;
+    let robot = control.robot.clone();
+    let wake = wake_listener(node, &robot)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| PortError::Open { what: "waitset".into(), reason: format!("{e:?}") })?;
-    let _g1 = waitset.attach_notification(nodes.ticked()).map_err(|e| PortError::Open { what: "attach tick".into(), reason: format!("{e:?}") })?;
-    let _g2 = waitset.attach_notification(&wake).map_err(|e| PortError::Open { what: "attach wake".into(), reason: format!("{e:?}") })?;
+        .map_err(|e| PortError::Open {
+            what: "waitset".into(),
+            reason: format!("{e:?}"),
+        })?;
+    let _g1 = waitset
+        .attach_notification(nodes.ticked())
+        .map_err(|e| PortError::Open {
+            what: "attach tick".into(),
+            reason: format!("{e:?}"),
+        })?;
+    let _g2 = waitset
+        .attach_notification(&wake)
+        .map_err(|e| PortError::Open {
+            what: "attach wake".into(),
+            reason: format!("{e:?}"),
+        })?;
     let slot = control.slot();
-    control.report(bus, ReportKind::Joined { robot_type: robot_type.to_string(), pid: std::process::id(), slot });
+    control.report(
+        bus,
+        ReportKind::Joined {
+            robot_type: robot_type.to_string(),
+            pid: std::process::id(),
+            slot,
+        },
+    );
     let mut last_joined = Instant::now();
     let mut last_tick: Option<u64> = None;
     loop {
         waitset
-            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(100))
-            .map_err(|e| PortError::Io { what: "waitset".into(), reason: format!("{e:?}") })?;
+            .wait_and_process_once_with_timeout(
+                |_| CallbackProgression::Continue,
+                Duration::from_millis(100),
+            )
+            .map_err(|e| PortError::Io {
+                what: "waitset".into(),
+                reason: format!("{e:?}"),
+            })?;
         drain(&wake)?;
         let ticked = drain(nodes.ticked())? > 0;
         let mut decided = false;
@@ -427,11 +536,21 @@ pub fn run(
         if !control.ready && last_joined.elapsed() > Duration::from_millis(500) {
             last_joined = Instant::now();
             let slot = control.slot();
-            control.report(bus, ReportKind::Joined { robot_type: robot_type.to_string(), pid: std::process::id(), slot });
+            control.report(
+                bus,
+                ReportKind::Joined {
+                    robot_type: robot_type.to_string(),
+                    pid: std::process::id(),
+                    slot,
+                },
+            );
         }
         let frame = nodes.read()?;
         let tick = frame.stamp().tick;
-        if ticked && last_tick != Some(tick) {
+        if ticked && frame.status.hold_reason == hold_reason::STARTING {
+            // The world's start gate: say whether we are ready, act on nothing.
+            nodes.answer_only(control.gate_answer(frame.stamp()))?;
+        } else if ticked && last_tick != Some(tick) {
             // A new tick: run the behaviors once for it.
             let (cmd, answer) = control.on_tick(bus, &frame);
             nodes.send(&cmd, answer)?;
@@ -443,8 +562,12 @@ pub fn run(
             // came in after answering: say what we know now.
             nodes.answer_only(a)?;
         }
-        shared.decision_seq.store(control.decision_seq(), Ordering::Relaxed);
-        shared.tick.store(tick, Ordering::Relaxed);
+        shared
+            .decision_seq
+            .store(control.decision_seq(), Ordering::Relaxed);
+        if tick != manyhands_basic_nodes::payload::GATE_TICK {
+            shared.tick.store(tick, Ordering::Relaxed);
+        }
         shared.holding.store(control.holding(), Ordering::Relaxed);
         if let Ok(mut r) = shared.refused.lock() {
             *r = control.refused();

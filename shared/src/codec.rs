@@ -25,9 +25,13 @@ pub fn to_bytes<T: Encode>(value: &T) -> Vec<u8> {
 
 /// Decodes a value, refusing trailing bytes.
 pub fn from_bytes<T: Decode<()>>(bytes: &[u8]) -> Result<T, DecodeError> {
-    let (v, used) = bincode::decode_from_slice(bytes, config()).map_err(|e| DecodeError(e.to_string()))?;
+    let (v, used) =
+        bincode::decode_from_slice(bytes, config()).map_err(|e| DecodeError(e.to_string()))?;
     if used != bytes.len() {
-        return Err(DecodeError(format!("{} trailing bytes after the payload", bytes.len() - used)));
+        return Err(DecodeError(format!(
+            "{} trailing bytes after the payload",
+            bytes.len() - used
+        )));
     }
     Ok(v)
 }

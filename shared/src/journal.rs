@@ -119,14 +119,19 @@ pub fn read(path: &Path) -> Result<Contents, JournalError> {
     let mut bytes = Vec::new();
     File::open(path)
         .and_then(|mut f| f.read_to_end(&mut bytes))
-        .map_err(|source| JournalError::Io { path: shown.clone(), source })?;
+        .map_err(|source| JournalError::Io {
+            path: shown.clone(),
+            source,
+        })?;
     parse(&bytes, &shown)
 }
 
 /// Parses journal bytes.
 pub fn parse(bytes: &[u8], origin: &str) -> Result<Contents, JournalError> {
     if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-        return Err(JournalError::BadMagic { path: origin.into() });
+        return Err(JournalError::BadMagic {
+            path: origin.into(),
+        });
     }
     let mut at = MAGIC.len();
     let mut entries = Vec::new();
@@ -157,7 +162,11 @@ pub fn parse(bytes: &[u8], origin: &str) -> Result<Contents, JournalError> {
         }
         at = start + len;
     }
-    Ok(Contents { entries, valid_len: at as u64, torn })
+    Ok(Contents {
+        entries,
+        valid_len: at as u64,
+        torn,
+    })
 }
 
 /// Appends records, flushing to disk in batches.
@@ -171,7 +180,9 @@ pub struct Writer {
 
 impl std::fmt::Debug for Writer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Writer").field("next_seq", &self.next_seq).finish_non_exhaustive()
+        f.debug_struct("Writer")
+            .field("next_seq", &self.next_seq)
+            .finish_non_exhaustive()
     }
 }
 
@@ -180,14 +191,24 @@ impl Writer {
     /// record (truncating a torn one). Returns the writer and what was there.
     pub fn open(path: &Path, batch: Duration) -> Result<(Writer, Vec<Entry>, bool), JournalError> {
         let shown = path.display().to_string();
-        let io = |source| JournalError::Io { path: shown.clone(), source };
-        let (entries, valid_len, torn) = if path.exists() && std::fs::metadata(path).map_err(io)?.len() > 0 {
-            let r = read(path)?;
-            (r.entries, r.valid_len, r.torn)
-        } else {
-            (Vec::new(), 0, false)
+        let io = |source| JournalError::Io {
+            path: shown.clone(),
+            source,
         };
-        let mut f = std::fs::OpenOptions::new().create(true).read(true).write(true).truncate(false).open(path).map_err(io)?;
+        let (entries, valid_len, torn) =
+            if path.exists() && std::fs::metadata(path).map_err(io)?.len() > 0 {
+                let r = read(path)?;
+                (r.entries, r.valid_len, r.torn)
+            } else {
+                (Vec::new(), 0, false)
+            };
+        let mut f = std::fs::OpenOptions::new()
+            .create(true)
+            .read(true)
+            .write(true)
+            .truncate(false)
+            .open(path)
+            .map_err(io)?;
         if valid_len == 0 {
             f.set_len(0).map_err(io)?;
             f.write_all(MAGIC).map_err(io)?;
@@ -197,7 +218,17 @@ impl Writer {
             f.seek(SeekFrom::End(0)).map_err(io)?;
         }
         let next_seq = entries.last().map(|e| e.seq + 1).unwrap_or(1);
-        Ok((Writer { out: BufWriter::new(f), next_seq, pending: 0, last_sync: Instant::now(), batch }, entries, torn))
+        Ok((
+            Writer {
+                out: BufWriter::new(f),
+                next_seq,
+                pending: 0,
+                last_sync: Instant::now(),
+                batch,
+            },
+            entries,
+            torn,
+        ))
     }
 
     /// Appends an event; returns its sequence number. Durable after the next sync.
@@ -206,10 +237,15 @@ impl Writer {
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
             .unwrap_or(0);
-        let e = Entry { seq: self.next_seq, wall_ns, event };
+        let e = Entry {
+            seq: self.next_seq,
+            wall_ns,
+            event,
+        };
         let payload = to_bytes(&e);
         self.out.write_all(&(payload.len() as u32).to_le_bytes())?;
-        self.out.write_all(&crc32fast::hash(&payload).to_le_bytes())?;
+        self.out
+            .write_all(&crc32fast::hash(&payload).to_le_bytes())?;
         self.out.write_all(&payload)?;
         self.next_seq += 1;
         self.pending += 1;
@@ -250,7 +286,10 @@ mod tests {
     use super::*;
 
     fn fault(n: u32) -> Event {
-        Event::Fault { robot: None, reason: format!("fault {n}") }
+        Event::Fault {
+            robot: None,
+            reason: format!("fault {n}"),
+        }
     }
 
     #[test]
@@ -271,7 +310,10 @@ mod tests {
         let r = read(&p).expect("parse");
         assert!(r.torn);
         assert_eq!(r.entries.len(), 4);
-        assert_eq!(r.entries.iter().map(|e| e.seq).collect::<Vec<_>>(), [1, 2, 3, 4]);
+        assert_eq!(
+            r.entries.iter().map(|e| e.seq).collect::<Vec<_>>(),
+            [1, 2, 3, 4]
+        );
         // Reopening continues after the last good record, without a gap.
         let (mut w, old, torn) = Writer::open(&p, Duration::from_millis(10)).expect("reopen");
         assert!(torn && old.len() == 4);

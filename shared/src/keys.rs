@@ -25,8 +25,13 @@ pub fn check_name(what: &str, name: &str) -> Result<(), String> {
     if name.is_empty() || name.len() > 48 {
         return Err(format!("{what} {name:?} must have 1 to 48 characters"));
     }
-    if let Some(c) = name.chars().find(|c| !(c.is_ascii_alphanumeric() || *c == '-' || *c == '_')) {
-        return Err(format!("{what} {name:?} has {c:?}; use letters, digits, '-' and '_'"));
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || *c == '-' || *c == '_'))
+    {
+        return Err(format!(
+            "{what} {name:?} has {c:?}; use letters, digits, '-' and '_'"
+        ));
     }
     Ok(())
 }
@@ -40,7 +45,9 @@ pub struct FleetKeys {
 impl FleetKeys {
     /// Keys of fleet `fleet` (a run id: letters, digits, `-`, `_`).
     pub fn new(fleet: &str) -> FleetKeys {
-        FleetKeys { fleet: fleet.to_string() }
+        FleetKeys {
+            fleet: fleet.to_string(),
+        }
     }
     /// The fleet id.
     pub fn fleet(&self) -> &str {
@@ -98,12 +105,14 @@ impl FleetKeys {
     pub fn parse_robot_alive(&self, key: &str) -> Option<(String, String)> {
         let rest = key.strip_prefix(&format!("mh/{}/alive/robot/", self.fleet))?;
         let (robot, t) = rest.split_once('/')?;
-        (!robot.is_empty() && !t.is_empty() && !t.contains('/')).then(|| (robot.to_string(), t.to_string()))
+        (!robot.is_empty() && !t.is_empty() && !t.contains('/'))
+            .then(|| (robot.to_string(), t.to_string()))
     }
     /// The robot id at the end of a report or heartbeat key.
     pub fn robot_of(&self, key: &str) -> Option<String> {
         let last = key.rsplit('/').next()?;
-        (key.starts_with(&format!("mh/{}/", self.fleet)) && !last.is_empty()).then(|| last.to_string())
+        (key.starts_with(&format!("mh/{}/", self.fleet)) && !last.is_empty())
+            .then(|| last.to_string())
     }
 }
 
@@ -218,8 +227,17 @@ mod tests {
     fn robot_liveliness_keys_round_trip() {
         let k = FleetKeys::new("run7");
         let key = k.robot_alive("lift-1", "lift");
-        assert_eq!(k.parse_robot_alive(&key), Some(("lift-1".into(), "lift".into())));
-        assert_eq!(k.parse_robot_alive("mh/other/alive/robot/lift-1/lift"), None);
-        assert_eq!(k.robot_of(&k.report("parallel-1")), Some("parallel-1".into()));
+        assert_eq!(
+            k.parse_robot_alive(&key),
+            Some(("lift-1".into(), "lift".into()))
+        );
+        assert_eq!(
+            k.parse_robot_alive("mh/other/alive/robot/lift-1/lift"),
+            None
+        );
+        assert_eq!(
+            k.robot_of(&k.report("parallel-1")),
+            Some("parallel-1".into())
+        );
     }
 }

@@ -6,7 +6,18 @@ use std::fmt;
 use serde::{Deserialize, Serialize};
 
 /// The manipulation style of the paper's Table 1 (with the number of hands, one of six).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    Deserialize,
+    bincode::Encode,
+    bincode::Decode,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ManipulationStyle {
     /// Style A: the object was lifted or pulled, not flipped.
@@ -56,7 +67,18 @@ impl fmt::Display for ManipulationStyle {
 }
 
 /// The dual-arm paper's classes of bimanual manipulation (its Fig. 3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    Deserialize,
+    bincode::Encode,
+    bincode::Decode,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum BimanualClass {
     /// One hand only.
@@ -89,7 +111,18 @@ impl fmt::Display for BimanualClass {
 }
 
 /// Direction the jaws close: the paper's Table 2 "grasping orientation".
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    Deserialize,
+    bincode::Encode,
+    bincode::Decode,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum GraspOrientation {
     /// Jaws close along the world z axis (the lift robot).
@@ -115,7 +148,20 @@ impl fmt::Display for GraspOrientation {
 }
 
 /// What a robot stands in for (interchange §5 `robots[].role`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    bincode::Encode,
+    bincode::Decode,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Role {
     /// Replaces the right hand.

@@ -36,8 +36,18 @@ fn grips(signals: &Signals<'_>, hand: Hand, start_ms: f64, end_ms: f64) -> bool 
 /// Every pair of states performed together.
 pub fn together_pairs(states: &StatesFile, signals: &Signals<'_>) -> Vec<TogetherPair> {
     let mut out = Vec::new();
-    for (i, r) in states.states.iter().enumerate().filter(|(_, s)| s.hand == Hand::Right) {
-        for (j, l) in states.states.iter().enumerate().filter(|(_, s)| s.hand == Hand::Left) {
+    for (i, r) in states
+        .states
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.hand == Hand::Right)
+    {
+        for (j, l) in states
+            .states
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.hand == Hand::Left)
+        {
             if (r.start_ms - l.start_ms).abs() <= TOGETHER_MS
                 && grips(signals, Hand::Right, r.start_ms, r.end_ms)
                 && grips(signals, Hand::Left, l.start_ms, l.end_ms)
@@ -52,7 +62,12 @@ pub fn together_pairs(states: &StatesFile, signals: &Signals<'_>) -> Vec<Togethe
 /// The largest per-robot force when `n_robots` share the two hands' force at each
 /// instant of `[start_ms, end_ms)`: max over time of (F_right + F_left) / n, with each
 /// hand's force taken at its latest sample. Returns the force and when it occurs.
-pub fn shared_peak(signals: &Signals<'_>, start_ms: f64, end_ms: f64, n_robots: usize) -> (f64, f64) {
+pub fn shared_peak(
+    signals: &Signals<'_>,
+    start_ms: f64,
+    end_ms: f64,
+    n_robots: usize,
+) -> (f64, f64) {
     let data = signals.data();
     let (r, l) = (&data.right, &data.left);
     let (fr, fl) = (signals.force(Hand::Right), signals.force(Hand::Left));
@@ -63,7 +78,11 @@ pub fn shared_peak(signals: &Signals<'_>, start_ms: f64, end_ms: f64, n_robots: 
         while j + 1 < l.len() && l[j + 1].t_ms <= t {
             j += 1;
         }
-        let left_now = if l.get(j).is_some_and(|s| s.t_ms <= t) { fl[j] } else { 0.0 };
+        let left_now = if l.get(j).is_some_and(|s| s.t_ms <= t) {
+            fl[j]
+        } else {
+            0.0
+        };
         let share = (fr[k] + left_now) / n_robots.max(1) as f64;
         if share > best.0 {
             best = (share, t);

@@ -159,7 +159,13 @@ impl<'a> Signals<'a> {
         } else {
             force.iter().sum::<f64>() / force.len() as f64
         };
-        let edge = |s: &[f64]| if s.is_empty() { 0.0 } else { s.iter().sum::<f64>() / s.len() as f64 };
+        let edge = |s: &[f64]| {
+            if s.is_empty() {
+                0.0
+            } else {
+                s.iter().sum::<f64>() / s.len() as f64
+            }
+        };
         let start_force_n = edge(&force[..force.len().min(3)]);
         let end_force_n = edge(&force[force.len().saturating_sub(3)..]);
         let (grasp, cos) = grasp_orientation(samples, force);

@@ -6,8 +6,8 @@
 
 pub mod allocate;
 pub mod classify;
-pub mod compile;
 pub mod cli;
+pub mod compile;
 pub mod cooperation;
 pub mod demo;
 pub mod features;

@@ -1,9 +1,9 @@
 //! The four synthesised paper tasks reproduce Table 5 exactly, and changing the
 //! catalog changes the answer sensibly.
 
+use manyhands_shared::PaperTask;
 use manyhands_shared::catalog::Catalog;
 use manyhands_shared::task::Role;
-use manyhands_shared::PaperTask;
 use manyhands_teacher::allocate::{Allocation, allocate, table5};
 use manyhands_teacher::classify::{AnswerSource, Answers, classify};
 use manyhands_teacher::demo::assemble;
@@ -11,7 +11,12 @@ use manyhands_teacher::features::Signals;
 use manyhands_teacher::synth::{DEFAULT_NOISE, SynthOptions, synthesize};
 
 fn allocated(task: PaperTask, catalog: &Catalog) -> Allocation {
-    let s = synthesize(SynthOptions { task, seed: 1, noise: DEFAULT_NOISE }).expect("synth");
+    let s = synthesize(SynthOptions {
+        task,
+        seed: 1,
+        noise: DEFAULT_NOISE,
+    })
+    .expect("synth");
     let data = assemble(s.log.clone(), Some(s.frames.clone()));
     let signals = Signals::new(&data);
     let answers = Answers {
@@ -25,7 +30,10 @@ fn allocated(task: PaperTask, catalog: &Catalog) -> Allocation {
 }
 
 fn robots(a: &Allocation) -> Vec<(String, String, Role)> {
-    a.robots.iter().map(|r| (r.id.clone(), r.robot_type.clone(), r.role)).collect()
+    a.robots
+        .iter()
+        .map(|r| (r.id.clone(), r.robot_type.clone(), r.role))
+        .collect()
 }
 
 fn r(id: &str, t: &str, role: Role) -> (String, String, Role) {
@@ -36,12 +44,39 @@ fn r(id: &str, t: &str, role: Role) -> (String, String, Role) {
 fn paper_tasks_reproduce_table_5() {
     let c = Catalog::paper_default();
     let rows = [
-        (PaperTask::Task1, ["one hand", "vertical", "no greater than 5 kgf", "possible", "no", "one lift robot"]),
+        (
+            PaperTask::Task1,
+            [
+                "one hand",
+                "vertical",
+                "no greater than 5 kgf",
+                "possible",
+                "no",
+                "one lift robot",
+            ],
+        ),
         (
             PaperTask::Task2,
-            ["one hand", "vertical", "no greater than 5 kgf", "possible", "yes (object slipped)", "one lift robot one parallel robot (support required)"],
+            [
+                "one hand",
+                "vertical",
+                "no greater than 5 kgf",
+                "possible",
+                "yes (object slipped)",
+                "one lift robot one parallel robot (support required)",
+            ],
         ),
-        (PaperTask::Task3, ["one hand", "vertical", "greater than 5 kgf", "possible", "no", "two lift robots (force not enough)"]),
+        (
+            PaperTask::Task3,
+            [
+                "one hand",
+                "vertical",
+                "greater than 5 kgf",
+                "possible",
+                "no",
+                "two lift robots (force not enough)",
+            ],
+        ),
         (
             PaperTask::Task4,
             [
@@ -68,13 +103,31 @@ fn paper_tasks_reproduce_table_5() {
         ];
         assert_eq!(got, want, "{task}");
     }
-    assert_eq!(robots(&allocated(PaperTask::Task1, &c)), vec![r("lift-1", "lift", Role::Right)]);
+    assert_eq!(
+        robots(&allocated(PaperTask::Task1, &c)),
+        vec![r("lift-1", "lift", Role::Right)]
+    );
     assert_eq!(
         robots(&allocated(PaperTask::Task2, &c)),
-        vec![r("lift-1", "lift", Role::Right), r("parallel-1", "parallel", Role::Support)]
+        vec![
+            r("lift-1", "lift", Role::Right),
+            r("parallel-1", "parallel", Role::Support)
+        ]
     );
-    assert_eq!(robots(&allocated(PaperTask::Task3, &c)), vec![r("lift-1", "lift", Role::Right), r("lift-2", "lift", Role::Assist)]);
-    assert_eq!(robots(&allocated(PaperTask::Task4, &c)), vec![r("lift-1", "lift", Role::Right), r("lift-2", "lift", Role::Left)]);
+    assert_eq!(
+        robots(&allocated(PaperTask::Task3, &c)),
+        vec![
+            r("lift-1", "lift", Role::Right),
+            r("lift-2", "lift", Role::Assist)
+        ]
+    );
+    assert_eq!(
+        robots(&allocated(PaperTask::Task4, &c)),
+        vec![
+            r("lift-1", "lift", Role::Right),
+            r("lift-2", "lift", Role::Left)
+        ]
+    );
 }
 
 fn catalog(text: &str) -> Catalog {
@@ -88,7 +141,13 @@ fn without_a_parallel_robot_a_lift_robot_supports() {
     let c = catalog(&format!("{LIFT}count=2\n"));
     let a = allocated(PaperTask::Task2, &c);
     assert!(a.executable);
-    assert_eq!(robots(&a), vec![r("lift-1", "lift", Role::Right), r("lift-2", "lift", Role::Support)]);
+    assert_eq!(
+        robots(&a),
+        vec![
+            r("lift-1", "lift", Role::Right),
+            r("lift-2", "lift", Role::Support)
+        ]
+    );
     let c1 = catalog(&format!("{LIFT}count=1\n"));
     let a = allocated(PaperTask::Task2, &c1);
     assert!(!a.executable);
@@ -102,12 +161,27 @@ fn with_only_one_lift_robot_the_heavy_and_two_hand_tasks_fail() {
     assert!(!a3.executable);
     let (rule, why) = a3.failure.clone().expect("failure");
     assert_eq!(rule, 7);
-    assert!(why.starts_with("needs 2 lift robots to apply") && why.ends_with("catalog has 1 free"), "{why}");
+    assert!(
+        why.starts_with("needs 2 lift robots to apply") && why.ends_with("catalog has 1 free"),
+        "{why}"
+    );
     let a4 = allocated(PaperTask::Task4, &c);
     assert!(!a4.executable);
-    assert_eq!(a4.failure.as_ref().map(|f| f.0), Some(1), "the left hand finds no free vertical gripper: {:?}", a4.failure);
-    assert!(a4.rules.iter().any(|x| x.rule == 4 && x.outcome == manyhands_teacher::allocate::rules::Outcome::Fail));
-    assert!(allocated(PaperTask::Task1, &c).executable, "task 1 needs one lift robot only");
+    assert_eq!(
+        a4.failure.as_ref().map(|f| f.0),
+        Some(1),
+        "the left hand finds no free vertical gripper: {:?}",
+        a4.failure
+    );
+    assert!(
+        a4.rules
+            .iter()
+            .any(|x| x.rule == 4 && x.outcome == manyhands_teacher::allocate::rules::Outcome::Fail)
+    );
+    assert!(
+        allocated(PaperTask::Task1, &c).executable,
+        "task 1 needs one lift robot only"
+    );
 }
 
 #[test]
@@ -119,12 +193,17 @@ fn a_stronger_robot_lifts_the_scale_alone() {
     let a = allocated(PaperTask::Task3, &c);
     assert_eq!(robots(&a), vec![r("strong-1", "strong", Role::Right)]);
     // Lighter tasks keep taking the least capable robot that suffices.
-    assert_eq!(robots(&allocated(PaperTask::Task1, &c)), vec![r("lift-1", "lift", Role::Right)]);
+    assert_eq!(
+        robots(&allocated(PaperTask::Task1, &c)),
+        vec![r("lift-1", "lift", Role::Right)]
+    );
 }
 
 #[test]
 fn without_a_vertical_gripper_rule_1_fails() {
-    let c = catalog("[[robot_type]]\nname='parallel'\ncount=3\ngripper='horizontal'\ngrasp_force_n=19.6\nmax_lift_kg=2.0\ndof=2\nmobile=true\n");
+    let c = catalog(
+        "[[robot_type]]\nname='parallel'\ncount=3\ngripper='horizontal'\ngrasp_force_n=19.6\nmax_lift_kg=2.0\ndof=2\nmobile=true\n",
+    );
     let a = allocated(PaperTask::Task1, &c);
     assert_eq!(a.failure.as_ref().map(|f| f.0), Some(1));
 }

@@ -2,10 +2,10 @@
 //! and §4.3, compilation is deterministic (golden digest of task 4), and bad
 //! programs, mappings and synchronisations are refused with a reason.
 
+use manyhands_shared::PaperTask;
 use manyhands_shared::catalog::Catalog;
 use manyhands_shared::program::{CodecError, FleetProgram, Sync, decode_program};
 use manyhands_shared::task::Role;
-use manyhands_shared::PaperTask;
 use manyhands_teacher::allocate::allocate;
 use manyhands_teacher::classify::{AnswerSource, Answers, classify};
 use manyhands_teacher::compile::{CompileError, Compiled, Input, compile, source_digest};
@@ -20,7 +20,12 @@ use manyhands_teacher::synth::{DEFAULT_NOISE, SynthOptions, synthesize};
 const TASK4_GOLDEN: &str = include_str!("golden/task4.hash");
 
 fn compiled(task: PaperTask, mapping: Option<&str>) -> Result<Compiled, String> {
-    let s = synthesize(SynthOptions { task, seed: 1, noise: DEFAULT_NOISE }).expect("synth");
+    let s = synthesize(SynthOptions {
+        task,
+        seed: 1,
+        noise: DEFAULT_NOISE,
+    })
+    .expect("synth");
     let data = assemble(s.log.clone(), Some(s.frames.clone()));
     let signals = Signals::new(&data);
     let answers = Answers {
@@ -32,8 +37,18 @@ fn compiled(task: PaperTask, mapping: Option<&str>) -> Result<Compiled, String> 
     let c = classify(&signals, &s.states, answers);
     let catalog = Catalog::paper_default();
     let a = allocate(&c, &s.states, &signals, &catalog);
-    let file = mapping.map(|m| MappingFile::parse(m, "mapping.toml")).transpose().map_err(|e| e.to_string())?;
-    let m = map(&a, &c, &s.states, &catalog, file.as_ref().map(|f| (f, "mapping.toml"))).map_err(|e| e.to_string())?;
+    let file = mapping
+        .map(|m| MappingFile::parse(m, "mapping.toml"))
+        .transpose()
+        .map_err(|e| e.to_string())?;
+    let m = map(
+        &a,
+        &c,
+        &s.states,
+        &catalog,
+        file.as_ref().map(|f| (f, "mapping.toml")),
+    )
+    .map_err(|e| e.to_string())?;
     compile(Input {
         task_name: task.as_str(),
         classification: &c,
@@ -55,7 +70,15 @@ fn together(p: &FleetProgram) -> Vec<Vec<(String, String)>> {
         .iter()
         .filter_map(|s| match s {
             Sync::Together { states } => Some(
-                states.iter().map(|&(r, i)| (p.robots[r as usize].id.clone(), p.machines[r as usize].states[i as usize].name.clone())).collect(),
+                states
+                    .iter()
+                    .map(|&(r, i)| {
+                        (
+                            p.robots[r as usize].id.clone(),
+                            p.machines[r as usize].states[i as usize].name.clone(),
+                        )
+                    })
+                    .collect(),
             ),
             _ => None,
         })
@@ -63,7 +86,12 @@ fn together(p: &FleetProgram) -> Vec<Vec<(String, String)>> {
 }
 
 fn waits(p: &FleetProgram) -> Vec<((String, String), (String, String))> {
-    let name = |(r, i): (u16, u16)| (p.robots[r as usize].id.clone(), p.machines[r as usize].states[i as usize].name.clone());
+    let name = |(r, i): (u16, u16)| {
+        (
+            p.robots[r as usize].id.clone(),
+            p.machines[r as usize].states[i as usize].name.clone(),
+        )
+    };
     p.syncs
         .iter()
         .filter_map(|s| match s {
@@ -83,35 +111,79 @@ fn task1_is_one_lift_robot_with_no_synchronisation() {
     assert_eq!(p.robots.len(), 1);
     assert_eq!(p.robots[0].robot_type, "lift");
     assert!(p.syncs.is_empty());
-    let names: Vec<&str> = p.machines[0].states.iter().map(|s| s.name.as_str()).collect();
+    let names: Vec<&str> = p.machines[0]
+        .states
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect();
     assert_eq!(names, ["approach", "grasp", "flip", "release"]);
 }
 
 #[test]
 fn task2_lift_robot_rests_until_the_parallel_robot_supports() {
     let p = program(PaperTask::Task2);
-    let roles: Vec<(&str, Role)> = p.robots.iter().map(|r| (r.robot_type.as_str(), r.role)).collect();
+    let roles: Vec<(&str, Role)> = p
+        .robots
+        .iter()
+        .map(|r| (r.robot_type.as_str(), r.role))
+        .collect();
     assert_eq!(roles, [("lift", Role::Right), ("parallel", Role::Support)]);
-    assert_eq!(waits(&p), vec![(pair("parallel-1", "support"), pair("lift-1", "approach"))]);
+    assert_eq!(
+        waits(&p),
+        vec![(pair("parallel-1", "support"), pair("lift-1", "approach"))]
+    );
 }
 
 #[test]
 fn task3_two_lift_robots_perform_every_state_together() {
     let p = program(PaperTask::Task3);
-    assert_eq!(p.robots.iter().map(|r| r.role).collect::<Vec<_>>(), [Role::Right, Role::Assist]);
+    assert_eq!(
+        p.robots.iter().map(|r| r.role).collect::<Vec<_>>(),
+        [Role::Right, Role::Assist]
+    );
     let t = together(&p);
     assert_eq!(t.len(), p.machines[0].states.len());
-    assert!(t.contains(&vec![pair("lift-1", "lift"), pair("lift-2", "lift")]), "{t:?}");
+    assert!(
+        t.contains(&vec![pair("lift-1", "lift"), pair("lift-2", "lift")]),
+        "{t:?}"
+    );
 }
 
 #[test]
 fn task4_robots_pull_out_simultaneously_after_the_right_holds() {
     let p = program(PaperTask::Task4);
     let t = together(&p);
-    assert!(t.contains(&vec![pair("lift-1", "pull_out"), pair("lift-2", "pull_out")]), "{t:?}");
-    assert_eq!(waits(&p), vec![(pair("lift-1", "hold vertical"), pair("lift-2", "searching vertical"))]);
-    let names: Vec<&str> = p.machines[0].states.iter().map(|s| s.name.as_str()).collect();
-    assert_eq!(names, ["searching horizontal", "found", "grasp", "hold vertical", "Keep State", "pull_out", "Keep State (2)"]);
+    assert!(
+        t.contains(&vec![
+            pair("lift-1", "pull_out"),
+            pair("lift-2", "pull_out")
+        ]),
+        "{t:?}"
+    );
+    assert_eq!(
+        waits(&p),
+        vec![(
+            pair("lift-1", "hold vertical"),
+            pair("lift-2", "searching vertical")
+        )]
+    );
+    let names: Vec<&str> = p.machines[0]
+        .states
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "searching horizontal",
+            "found",
+            "grasp",
+            "hold vertical",
+            "Keep State",
+            "pull_out",
+            "Keep State (2)"
+        ]
+    );
 }
 
 #[test]
@@ -119,7 +191,11 @@ fn compiling_twice_gives_identical_bytes_and_the_golden_digest() {
     let a = compiled(PaperTask::Task4, None).expect("compiles");
     let b = compiled(PaperTask::Task4, None).expect("compiles");
     assert!(a.bytes == b.bytes, "two compilations differ");
-    assert_eq!(a.hash.to_hex(), TASK4_GOLDEN.trim(), "task 4's program changed; see tests/golden/task4.hash");
+    assert_eq!(
+        a.hash.to_hex(),
+        TASK4_GOLDEN.trim(),
+        "task 4's program changed; see tests/golden/task4.hash"
+    );
     let (back, hash) = decode_program(&a.bytes).expect("decodes");
     assert_eq!(hash, a.hash);
     assert_eq!(back, a.program);
@@ -129,29 +205,55 @@ fn compiling_twice_gives_identical_bytes_and_the_golden_digest() {
 fn damaged_programs_are_refused() {
     let c = compiled(PaperTask::Task1, None).expect("compiles");
     let n = c.bytes.len();
-    assert!(matches!(decode_program(&c.bytes[..n - 10]), Err(CodecError::Truncated { .. })));
-    assert!(matches!(decode_program(&c.bytes[..20]), Err(CodecError::Truncated { .. })));
+    assert!(matches!(
+        decode_program(&c.bytes[..n - 10]),
+        Err(CodecError::Truncated { .. })
+    ));
+    assert!(matches!(
+        decode_program(&c.bytes[..20]),
+        Err(CodecError::Truncated { .. })
+    ));
     let mut other = c.bytes.clone();
     other[8] = 9;
-    assert!(matches!(decode_program(&other), Err(CodecError::Version { found: 9, expected: 1 })));
+    assert!(matches!(
+        decode_program(&other),
+        Err(CodecError::Version {
+            found: 9,
+            expected: 1
+        })
+    ));
     let mut flipped = c.bytes.clone();
     flipped[n - 3] ^= 0x40;
-    assert!(matches!(decode_program(&flipped), Err(CodecError::HashMismatch { .. })));
-    assert!(matches!(decode_program(b"not a program at all"), Err(CodecError::BadMagic)));
+    assert!(matches!(
+        decode_program(&flipped),
+        Err(CodecError::HashMismatch { .. })
+    ));
+    assert!(matches!(
+        decode_program(b"not a program at all"),
+        Err(CodecError::BadMagic)
+    ));
 }
 
 #[test]
 fn mapping_naming_a_behavior_the_robot_lacks_is_refused() {
     let m = "[[state]]\nrobot = 'parallel-1'\nname = 'support grasp'\n[[state.step]]\nactions = [{ behavior = 'lift', speed_mps = 0.05, comply = false }]\nuntil = { event = 'reached' }\n";
     let e = compiled(PaperTask::Task2, Some(m)).unwrap_err();
-    assert!(e.contains("mapping.toml") && e.contains("state[0].step[0].actions[0]") && e.contains("has no behavior \"lift_up\""), "{e}");
+    assert!(
+        e.contains("mapping.toml")
+            && e.contains("state[0].step[0].actions[0]")
+            && e.contains("has no behavior \"lift_up\""),
+        "{e}"
+    );
 }
 
 #[test]
 fn mapping_naming_a_state_that_does_not_exist_is_refused() {
     let m = "[[state]]\nrobot = 'lift-1'\nname = 'dance'\n[[state.step]]\nactions = [{ behavior = 'hold' }]\nuntil = { event = 'timeout', ms = 100 }\n";
     let e = compiled(PaperTask::Task1, Some(m)).unwrap_err();
-    assert!(e.contains("state[0].name") && e.contains("no state \"dance\""), "{e}");
+    assert!(
+        e.contains("state[0].name") && e.contains("no state \"dance\""),
+        "{e}"
+    );
     let m = "[[state]]\nrobot = 'lift-9'\nname = 'grasp'\nstep = []\n";
     let e = compiled(PaperTask::Task1, Some(m)).unwrap_err();
     assert!(e.contains("state[0].robot") && e.contains("lift-9"), "{e}");
@@ -161,7 +263,12 @@ fn mapping_naming_a_state_that_does_not_exist_is_refused() {
 fn mapping_with_an_unknown_behavior_or_field_is_refused_with_its_line() {
     let e = MappingFile::parse("[[state]]\nrobot='lift-1'\nname='grasp'\n[[state.step]]\nactions=[{behavior='fly'}]\nuntil={event='reached'}\n", "m.toml")
         .unwrap_err();
-    assert!(matches!(e, MappingError::Parse { .. }) && e.to_string().contains("fly") && e.to_string().contains("line 5"), "{e}");
+    assert!(
+        matches!(e, MappingError::Parse { .. })
+            && e.to_string().contains("fly")
+            && e.to_string().contains("line 5"),
+        "{e}"
+    );
     let e = MappingFile::parse("colour = 'red'\n", "m.toml").unwrap_err();
     assert!(e.to_string().contains("colour"), "{e}");
 }
@@ -169,10 +276,15 @@ fn mapping_with_an_unknown_behavior_or_field_is_refused_with_its_line() {
 #[test]
 fn a_mapping_override_replaces_the_template() {
     let m = "[[state]]\nrobot = 'lift-1'\nname = 'grasp'\n[[state.step]]\nactions = [{ behavior = 'close_gripper', force_n = 40.0 }]\nuntil = { event = 'force_above', newtons = 36.0 }\n";
-    let p = compiled(PaperTask::Task1, Some(m)).expect("compiles").program;
+    let p = compiled(PaperTask::Task1, Some(m))
+        .expect("compiles")
+        .program;
     let grasp = &p.machines[0].states[1];
     assert_eq!(grasp.steps.len(), 1);
-    assert_eq!(grasp.steps[0].timeout_ms, grasp.deadline_ms, "default timeout is the deadline");
+    assert_eq!(
+        grasp.steps[0].timeout_ms, grasp.deadline_ms,
+        "default timeout is the deadline"
+    );
 }
 
 #[test]
@@ -181,16 +293,25 @@ fn synchronisation_that_deadlocks_is_refused_naming_the_waiting_states() {
     // lift-2 may only start searching once lift-1 held vertically: a cycle.
     let m = "[[sync]]\nsync = 'after_finish'\nbefore = 'lift-2/pull_out'\nafter = 'lift-1/hold vertical'\n";
     let e = compiled(PaperTask::Task4, Some(m)).unwrap_err();
-    assert!(e.contains("deadlock") && e.contains("lift-1 \"hold vertical\"") && e.contains("waits for"), "{e}");
+    assert!(
+        e.contains("deadlock") && e.contains("lift-1 \"hold vertical\"") && e.contains("waits for"),
+        "{e}"
+    );
     let bad = "[[sync]]\nsync = 'after_finish'\nbefore = 'lift-2/nap'\nafter = 'lift-1/grasp'\n";
     let e = compiled(PaperTask::Task4, Some(bad)).unwrap_err();
-    assert!(e.contains("sync[0]") && e.contains("no state \"nap\""), "{e}");
+    assert!(
+        e.contains("sync[0]") && e.contains("no state \"nap\""),
+        "{e}"
+    );
 }
 
 #[test]
 fn not_executable_tasks_do_not_compile() {
     // Task 3 with the default catalog compiles; the failure path is covered by the
     // allocation tests. Here: the error type carries the rule.
-    let e = CompileError::NotExecutable { rule: 7, reason: "needs 3 lift robots".into() };
+    let e = CompileError::NotExecutable {
+        rule: 7,
+        reason: "needs 3 lift robots".into(),
+    };
     assert!(e.to_string().contains("rule 7"));
 }

@@ -183,14 +183,21 @@ pub fn processes_with(needle: &str) -> Vec<String> {
 /// iceoryx2 directory.
 pub fn assert_clean(run: &str) {
     let procs = processes_with(&format!("--run-id {run}"));
-    assert!(procs.is_empty(), "processes of run {run} left running: {procs:#?}");
+    assert!(
+        procs.is_empty(),
+        "processes of run {run} left running: {procs:#?}"
+    );
     let left = manyhands_basic_nodes::config::leftovers(run);
-    assert!(left.is_empty(), "run {run} left shared memory behind: {left:#?}");
+    assert!(
+        left.is_empty(),
+        "run {run} left shared memory behind: {left:#?}"
+    );
 }
 
 /// Reads a JSON file.
 pub fn read_json(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
 }
 
@@ -201,7 +208,10 @@ pub fn wait_for<T>(timeout: Duration, what: &str, mut f: impl FnMut() -> Option<
         if let Some(v) = f() {
             return v;
         }
-        assert!(Instant::now() < deadline, "timed out after {timeout:?} waiting for {what}");
+        assert!(
+            Instant::now() < deadline,
+            "timed out after {timeout:?} waiting for {what}"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }

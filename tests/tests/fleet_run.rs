@@ -29,26 +29,45 @@ struct Journal {
 }
 
 fn journal(dir: &Path) -> Journal {
-    let (program, _) = decode_program(&std::fs::read(dir.join("task.fleet")).expect("program")).expect("valid program");
+    let (program, _) = decode_program(&std::fs::read(dir.join("task.fleet")).expect("program"))
+        .expect("valid program");
     let c = read(&dir.join("journal.mhj")).expect("journal reads");
     assert!(!c.torn, "a cleanly ended run has no torn record");
     for (i, e) in c.entries.iter().enumerate() {
-        assert_eq!(e.seq, i as u64 + 1, "journal records are numbered without gaps or repeats");
+        assert_eq!(
+            e.seq,
+            i as u64 + 1,
+            "journal records are numbered without gaps or repeats"
+        );
     }
-    let name = |slot: u16, state: u16| program.machines[slot as usize].states[state as usize].name.clone();
-    let mut j = Journal { authorized: Vec::new(), started_ns: BTreeMap::new(), completed: None };
+    let name = |slot: u16, state: u16| {
+        program.machines[slot as usize].states[state as usize]
+            .name
+            .clone()
+    };
+    let mut j = Journal {
+        authorized: Vec::new(),
+        started_ns: BTreeMap::new(),
+        completed: None,
+    };
     for e in &c.entries {
         match &e.event {
             Event::Decision(d) => {
                 if let DecisionKind::Authorize(list) = &d.kind {
                     for a in list {
-                        j.authorized.push(Authorized { decision: d.seq, wall_ns: e.wall_ns, robot: a.robot.clone(), state: name(a.slot, a.state) });
+                        j.authorized.push(Authorized {
+                            decision: d.seq,
+                            wall_ns: e.wall_ns,
+                            robot: a.robot.clone(),
+                            state: name(a.slot, a.state),
+                        });
                     }
                 }
             }
             Event::Report(r) => {
                 if let ReportKind::StateStarted { slot, state, .. } = r.kind {
-                    j.started_ns.insert((r.robot.clone(), name(slot, state)), r.time_ns);
+                    j.started_ns
+                        .insert((r.robot.clone(), name(slot, state)), r.time_ns);
                 }
             }
             Event::Closed { completed, .. } => j.completed = Some(*completed),
@@ -58,8 +77,16 @@ fn journal(dir: &Path) -> Journal {
     // Every state of every robot's program was authorized exactly once.
     for (slot, m) in program.machines.iter().enumerate() {
         for s in &m.states {
-            let n = j.authorized.iter().filter(|a| a.robot == program.robots[slot].id && a.state == s.name).count();
-            assert_eq!(n, 1, "{} {:?} authorized {n} times", program.robots[slot].id, s.name);
+            let n = j
+                .authorized
+                .iter()
+                .filter(|a| a.robot == program.robots[slot].id && a.state == s.name)
+                .count();
+            assert_eq!(
+                n, 1,
+                "{} {:?} authorized {n} times",
+                program.robots[slot].id, s.name
+            );
         }
     }
     j
@@ -70,14 +97,22 @@ impl Journal {
         self.authorized
             .iter()
             .find(|a| a.robot == robot && a.state == state)
-            .unwrap_or_else(|| panic!("{robot} {state:?} was never authorized: {:#?}", self.authorized))
+            .unwrap_or_else(|| {
+                panic!(
+                    "{robot} {state:?} was never authorized: {:#?}",
+                    self.authorized
+                )
+            })
     }
 
     /// Asserts two robots' states were authorized by one decision and started on the
     /// same simulated tick.
     fn together(&self, a: (&str, &str), b: (&str, &str)) {
         let (x, y) = (self.auth(a.0, a.1), self.auth(b.0, b.1));
-        assert_eq!(x.decision, y.decision, "{a:?} and {b:?} are authorized by one decision");
+        assert_eq!(
+            x.decision, y.decision,
+            "{a:?} and {b:?} are authorized by one decision"
+        );
         assert_eq!(x.wall_ns, y.wall_ns, "one decision, one journal time");
         let sx = self.started_ns[&(a.0.to_string(), a.1.to_string())];
         let sy = self.started_ns[&(b.0.to_string(), b.1.to_string())];
@@ -93,28 +128,59 @@ fn run_task(task: &str) -> (serde_json::Value, tempfile::TempDir) {
     let run = run_id(task);
     let port = free_port().to_string();
     let o = fleet(
-        &["run", task, "--json", "--out", out.to_str().expect("utf-8 path"), "--run-id", &run, "--port", &port, "--timeout-s", "240"],
+        &[
+            "run",
+            task,
+            "--json",
+            "--out",
+            out.to_str().expect("utf-8 path"),
+            "--run-id",
+            &run,
+            "--port",
+            &port,
+            "--timeout-s",
+            "240",
+        ],
         Duration::from_secs(300),
     );
     o.assert_success();
-    let printed: serde_json::Value = serde_json::from_str(&o.stdout).expect("--json prints the result");
+    let printed: serde_json::Value =
+        serde_json::from_str(&o.stdout).expect("--json prints the result");
     let written = read_json(&out.join("result.json"));
     assert_eq!(printed, written, "--json prints what result.json holds");
     assert_eq!(written["success"], true, "{task} succeeds: {written:#}");
-    assert_eq!(written["world"]["success"], true, "the world's predicate holds");
+    assert_eq!(
+        written["world"]["success"], true,
+        "the world's predicate holds"
+    );
     assert_eq!(written["world"]["dropped"], false, "nothing was dropped");
-    for f in ["logs/world.log", "logs/master.log", "journal.mhj", "world/world.mcap", "task.fleet", "scene.toml"] {
+    for f in [
+        "logs/world.log",
+        "logs/master.log",
+        "journal.mhj",
+        "world/world.mcap",
+        "task.fleet",
+        "scene.toml",
+    ] {
         assert!(out.join(f).exists(), "the run directory has {f}");
     }
     for r in written["robots"].as_array().expect("robots") {
         let id = r["id"].as_str().expect("id");
-        assert!(out.join(format!("logs/agent-{id}.log")).exists(), "agent {id} has a log");
+        assert!(
+            out.join(format!("logs/agent-{id}.log")).exists(),
+            "agent {id} has a log"
+        );
     }
     // Every state has an end, in simulated time, after its start.
     for s in written["states"].as_array().expect("states") {
         let (a, b) = (s["start_s"].as_f64().expect("start"), s["end_s"].as_f64());
         assert!(b.is_some_and(|b| b >= a), "state ran to its end: {s}");
     }
+    assert_eq!(
+        written["leftovers_removed"].as_array().map(Vec::len),
+        Some(0),
+        "every process cleaned up after itself"
+    );
     assert_clean(&run);
     (written, dir)
 }
@@ -134,12 +200,20 @@ fn task2_the_lift_robot_waits_for_the_parallel_robots_support() {
     let (r, dir) = run_task("task2");
     let j = journal(&dir.path().join("run"));
     assert_eq!(j.completed, Some(true));
-    let types: Vec<&str> = r["robots"].as_array().expect("robots").iter().map(|x| x["type"].as_str().expect("type")).collect();
+    let types: Vec<&str> = r["robots"]
+        .as_array()
+        .expect("robots")
+        .iter()
+        .map(|x| x["type"].as_str().expect("type"))
+        .collect();
     assert_eq!(types, ["lift", "parallel"]);
     // The support robot holds the scale before the lift robot may even approach.
     let support = j.auth("parallel-1", "support");
     let approach = j.auth("lift-1", "approach");
-    assert!(approach.decision > support.decision, "lift-1 approaches after the support is authorized");
+    assert!(
+        approach.decision > support.decision,
+        "lift-1 approaches after the support is authorized"
+    );
     let held = j.started_ns[&("parallel-1".to_string(), "support".to_string())];
     let went = j.started_ns[&("lift-1".to_string(), "approach".to_string())];
     assert!(went > held, "lift-1 starts after parallel-1 supports");
@@ -161,5 +235,8 @@ fn task4_each_hand_one_robot_and_they_pull_out_together() {
     assert_eq!(j.completed, Some(true));
     j.together(("lift-1", "pull_out"), ("lift-2", "pull_out"));
     // The left hand (lift-2) comes in only after the right one holds the chair.
-    assert!(j.auth("lift-2", "searching vertical").decision > j.auth("lift-1", "hold vertical").decision);
+    assert!(
+        j.auth("lift-2", "searching vertical").decision
+            > j.auth("lift-1", "hold vertical").decision
+    );
 }

@@ -11,8 +11,8 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
 
-use manyhands_shared::catalog::Catalog;
 use manyhands_shared::PaperTask;
+use manyhands_shared::catalog::Catalog;
 
 use crate::runner::{Clock, RunConfig, run};
 use crate::{Scene, World, plot, record};
@@ -27,7 +27,11 @@ struct Cli {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum ClockArg {
+    /// Advance when every controller has answered, as fast as possible.
     Lockstep,
+    /// Lockstep, but no faster than --rtf.
+    Paced,
+    /// Advance with the wall clock times --rtf.
     Realtime,
 }
 
@@ -63,11 +67,11 @@ struct RunArgs {
     /// Lockstep (deterministic, as fast as possible) or real time.
     #[arg(long, value_enum, default_value_t = ClockArg::Lockstep)]
     clock: ClockArg,
-    /// Real-time factor for --clock realtime.
+    /// Real-time factor for --clock realtime and paced.
     #[arg(long, default_value_t = 1.0)]
     rtf: f64,
     /// Lockstep: longest wait for a controller's answer, ms.
-    #[arg(long, default_value_t = 250)]
+    #[arg(long, default_value_t = 1000)]
     answer_timeout_ms: u64,
     /// Longest wait for every controller to be ready, seconds.
     #[arg(long, default_value_t = 60.0)]
@@ -92,7 +96,11 @@ fn install_stop(stop: &Arc<AtomicBool>) -> Result<()> {
             s.store(true, Ordering::Relaxed);
         }
     }
-    let action = SigAction::new(SigHandler::Handler(on_signal), SaFlags::empty(), SigSet::empty());
+    let action = SigAction::new(
+        SigHandler::Handler(on_signal),
+        SaFlags::empty(),
+        SigSet::empty(),
+    );
     for sig in [Signal::SIGTERM, Signal::SIGINT] {
         // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
         unsafe { sigaction(sig, &action) }.context("cannot install signal handlers")?;
@@ -102,6 +110,7 @@ fn install_stop(stop: &Arc<AtomicBool>) -> Result<()> {
 
 fn run_world(a: RunArgs) -> Result<ExitCode> {
     manyhands_shared::keys::check_name("--run-id", &a.run_id).map_err(anyhow::Error::msg)?;
+    let _cleanup = manyhands_basic_nodes::config::RunCleanup::new(&a.run_id);
     let base_scene = match (&a.scene, a.task) {
         (Some(p), _) => {
             let catalog = match &a.catalog {
@@ -121,12 +130,14 @@ fn run_world(a: RunArgs) -> Result<ExitCode> {
         Some(k) => base_scene.perturbed(k, 0.02, 3.0),
         None => base_scene,
     };
-    std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create {}", a.out.display()))?;
     let mut world = World::new(scene, &catalog, a.seed, a.noise)?;
     let stop = Arc::new(AtomicBool::new(false));
     install_stop(&stop)?;
     let clock = match a.clock {
         ClockArg::Lockstep => Clock::Lockstep,
+        ClockArg::Paced => Clock::Paced { rtf: a.rtf },
         ClockArg::Realtime => Clock::Realtime { rtf: a.rtf },
     };
     let cfg = RunConfig {
@@ -142,7 +153,10 @@ fn run_world(a: RunArgs) -> Result<ExitCode> {
         Ok(r) => r,
         Err(e) => {
             let text = json!({"error": e.to_string()});
-            let _ = manyhands_shared::fsutil::write_atomic(&a.out.join("world-result.json"), text.to_string().as_bytes());
+            let _ = manyhands_shared::fsutil::write_atomic(
+                &a.out.join("world-result.json"),
+                text.to_string().as_bytes(),
+            );
             return Err(e.into());
         }
     };
@@ -169,7 +183,8 @@ fn run_world(a: RunArgs) -> Result<ExitCode> {
     meta.insert("success".to_string(), success.to_string());
     let mcap = record::mcap_bytes(&world, meta).context("cannot encode the world's MCAP")?;
     let w = |name: &str, bytes: &[u8]| {
-        manyhands_shared::fsutil::write_atomic(&a.out.join(name), bytes).with_context(|| format!("cannot write {name}"))
+        manyhands_shared::fsutil::write_atomic(&a.out.join(name), bytes)
+            .with_context(|| format!("cannot write {name}"))
     };
     w("world.mcap", &mcap)?;
     w("world.csv", record::csv(&world).as_bytes())?;
@@ -177,14 +192,22 @@ fn run_world(a: RunArgs) -> Result<ExitCode> {
     if let Err(e) = plot::write(&world, &a.out) {
         tracing::warn!(error = %e, "trajectory plot not written");
     }
-    w("world-result.json", serde_json::to_string_pretty(&result)?.as_bytes())?;
-    tracing::info!(success, ticks = report.timing.ticks, "world stopped: {}", report.stopped);
+    w(
+        "world-result.json",
+        serde_json::to_string_pretty(&result)?.as_bytes(),
+    )?;
+    tracing::info!(
+        success,
+        ticks = report.timing.ticks,
+        "world stopped: {}",
+        report.stopped
+    );
     Ok(ExitCode::SUCCESS)
 }
 
 /// Runs the command line; the binary's whole `main`.
 pub fn main() -> ExitCode {
-    let _ = tracing_init();
+    manyhands_telemetry::init("world");
     manyhands_basic_nodes::config::quiet_logs();
     let cli = Cli::parse();
     let r = match cli.command {
@@ -197,8 +220,4 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
-}
-
-fn tracing_init() -> Result<()> {
-    Ok(())
 }

@@ -100,7 +100,11 @@ pub enum GripEventKind {
 /// (x forward, y lateral, z up), newton-metres. A support-only grip (no lift axis)
 /// pins a point: it turns freely but for rolling friction about every axis.
 pub fn friction_torques(force_n: f32, support_only: bool) -> [(JointAxis, f32); 3] {
-    let twist = if support_only { PAD_LEVER_M } else { PAD_TWIST_LEVER_M };
+    let twist = if support_only {
+        PAD_LEVER_M
+    } else {
+        PAD_TWIST_LEVER_M
+    };
     [
         (JointAxis::AngX, force_n * twist),
         (JointAxis::AngY, force_n * PAD_LEVER_M),
@@ -118,12 +122,16 @@ fn extent_along(p: &Physics, o: &Object, f: usize, axis: Vector) -> f32 {
     let feat = &o.features[f];
     let rot = p.bodies[feat.body].rotation();
     let e = [rot * Vector::X, rot * Vector::Y, rot * Vector::Z];
-    2.0 * (e[0].dot(axis).abs() * feat.half_m.x + e[1].dot(axis).abs() * feat.half_m.y + e[2].dot(axis).abs() * feat.half_m.z)
+    2.0 * (e[0].dot(axis).abs() * feat.half_m.x
+        + e[1].dot(axis).abs() * feat.half_m.y
+        + e[2].dot(axis).abs() * feat.half_m.z)
 }
 
 /// The feature in the robot's jaws nearest their centre: `(object, feature)`.
 fn feature_in_jaws(p: &Physics, r: &Robot, objects: &[Object]) -> Option<(usize, usize)> {
-    let gap_center = p.bodies[r.carriage].position().transform_point(Vector::new(GAP_AHEAD, 0.0, 0.0));
+    let gap_center = p.bodies[r.carriage]
+        .position()
+        .transform_point(Vector::new(GAP_AHEAD, 0.0, 0.0));
     let mut best: Option<(f32, usize, usize)> = None;
     for (c1, c2, hit) in p.narrow_phase.intersection_pairs_with(r.gap) {
         if !hit {
@@ -132,7 +140,9 @@ fn feature_in_jaws(p: &Physics, r: &Robot, objects: &[Object]) -> Option<(usize,
         let other = if c1 == r.gap { c2 } else { c1 };
         for (oi, o) in objects.iter().enumerate() {
             if let Some(fi) = o.features.iter().position(|f| f.collider == other) {
-                let fc = p.bodies[o.features[fi].body].position().transform_point(o.features[fi].center_m);
+                let fc = p.bodies[o.features[fi].body]
+                    .position()
+                    .transform_point(o.features[fi].center_m);
                 let d = fc.distance(gap_center);
                 if best.is_none_or(|b| d < b.0) {
                     best = Some((d, oi, fi));
@@ -154,32 +164,63 @@ fn make_joint(p: &mut Physics, r: &Robot, o: &Object, oi: usize, fi: usize, forc
     let frame2 = Pose::from_parts(feat.center_m, rel_rot);
     // A tool without a lift axis cannot carry weight: its grip holds the object
     // against sliding only (the horizontal axes), as a support should.
-    let locked = if r.spec.has_lift() { JointAxesMask::LIN_AXES } else { JointAxesMask::LIN_X | JointAxesMask::LIN_Y };
-    let mut b = GenericJointBuilder::new(locked).local_frame1(frame1).local_frame2(frame2).contacts_enabled(false);
+    let locked = if r.spec.has_lift() {
+        JointAxesMask::LIN_AXES
+    } else {
+        JointAxesMask::LIN_X | JointAxesMask::LIN_Y
+    };
+    let mut b = GenericJointBuilder::new(locked)
+        .local_frame1(frame1)
+        .local_frame2(frame2)
+        .contacts_enabled(false);
     let support_only = !r.spec.has_lift();
     for (axis, torque) in friction_torques(force_n, support_only) {
         b = if axis == JointAxis::AngX && !support_only {
             // Twisting the bar: a stiff, torque-capped spring to the orientation at
             // grasp time — static friction up to the cap, sliding at the cap beyond.
-            b.motor_model(axis, MotorModel::ForceBased).motor_position(axis, 0.0, 60.0, 1.0).motor_max_force(axis, torque)
+            b.motor_model(axis, MotorModel::ForceBased)
+                .motor_position(axis, 0.0, 60.0, 1.0)
+                .motor_max_force(axis, torque)
         } else {
             // Rolling the bar (and turning about the vertical): torque-capped damping,
             // which remembers no orientation, so a flip can go all the way over.
-            b.motor_model(axis, MotorModel::ForceBased).motor_velocity(axis, 0.0, 50.0).motor_max_force(axis, torque)
+            b.motor_model(axis, MotorModel::ForceBased)
+                .motor_velocity(axis, 0.0, 50.0)
+                .motor_max_force(axis, torque)
         };
     }
     let joint = p.joints.insert(r.carriage, feat.body, b.build(), true);
-    Grip { joint, body: feat.body, object: oi, feature: feat.name, overloaded: 0, peak_load_n: 0.0 }
+    Grip {
+        joint,
+        body: feat.body,
+        object: oi,
+        feature: feat.name,
+        overloaded: 0,
+        peak_load_n: 0.0,
+    }
 }
 
 /// Runs the jaws for one step before physics: opening, closing, squeezing, gripping.
-pub fn jaws_before_step(p: &mut Physics, r: &mut Robot, objects: &[Object], dt: f32, tick: u64, slipped: &mut bool, events: &mut Vec<GripEvent>) {
+pub fn jaws_before_step(
+    p: &mut Physics,
+    r: &mut Robot,
+    objects: &[Object],
+    dt: f32,
+    tick: u64,
+    slipped: &mut bool,
+    events: &mut Vec<GripEvent>,
+) {
     let max_open = r.spec.jaw_opening_m() as f32;
     match r.jaws.mode {
         gripper_mode::OPEN => {
             if let Some(g) = r.grip.take() {
                 p.remove_joint(g.joint);
-                events.push(GripEvent { tick, robot: r.id.clone(), feature: g.feature.into(), kind: GripEventKind::Released });
+                events.push(GripEvent {
+                    tick,
+                    robot: r.id.clone(),
+                    feature: g.feature.into(),
+                    kind: GripEventKind::Released,
+                });
             }
             *slipped = false;
             r.jaws.force_n = 0.0;
@@ -189,7 +230,8 @@ pub fn jaws_before_step(p: &mut Physics, r: &mut Robot, objects: &[Object], dt: 
         gripper_mode::CLOSE => {
             let want = r.jaws.target.min(r.spec.grasp_force_n as f32);
             if let Some(g) = &r.grip {
-                r.jaws.force_n += (want - r.jaws.force_n).clamp(-SQUEEZE_N_PER_S * dt, SQUEEZE_N_PER_S * dt);
+                r.jaws.force_n +=
+                    (want - r.jaws.force_n).clamp(-SQUEEZE_N_PER_S * dt, SQUEEZE_N_PER_S * dt);
                 if let Some(j) = p.joints.get_mut(g.joint, false) {
                     for (axis, torque) in friction_torques(r.jaws.force_n, !r.spec.has_lift()) {
                         j.data.set_motor_max_force(axis, torque);
@@ -205,8 +247,12 @@ pub fn jaws_before_step(p: &mut Physics, r: &mut Robot, objects: &[Object], dt: 
                 // when the nearer pad reaches its far side of the centre line, i.e. at
                 // twice the feature's offset plus its width (the squeeze then centres it).
                 let feat = &objects[oi].features[fi];
-                let fc = p.bodies[feat.body].position().transform_point(feat.center_m);
-                let gc = p.bodies[r.carriage].position().transform_point(Vector::new(GAP_AHEAD, 0.0, 0.0));
+                let fc = p.bodies[feat.body]
+                    .position()
+                    .transform_point(feat.center_m);
+                let gc = p.bodies[r.carriage]
+                    .position()
+                    .transform_point(Vector::new(GAP_AHEAD, 0.0, 0.0));
                 let offset = (fc - gc).dot(axis).abs();
                 let width = extent_along(p, &objects[oi], fi, axis) + 2.0 * offset;
                 if r.jaws.opening_m > width + 0.001 {
@@ -222,7 +268,9 @@ pub fn jaws_before_step(p: &mut Physics, r: &mut Robot, objects: &[Object], dt: 
                             tick,
                             robot: r.id.clone(),
                             feature: g.feature.into(),
-                            kind: GripEventKind::Gripped { force_n: r.jaws.force_n },
+                            kind: GripEventKind::Gripped {
+                                force_n: r.jaws.force_n,
+                            },
                         });
                         r.grip = Some(g);
                     }
@@ -239,7 +287,14 @@ pub fn jaws_before_step(p: &mut Physics, r: &mut Robot, objects: &[Object], dt: 
 }
 
 /// Checks a robot's grip after a step; breaks it when overloaded.
-pub fn grip_after_step(p: &mut Physics, r: &mut Robot, objects: &[Object], tick: u64, slipped: &mut bool, events: &mut Vec<GripEvent>) {
+pub fn grip_after_step(
+    p: &mut Physics,
+    r: &mut Robot,
+    objects: &[Object],
+    tick: u64,
+    slipped: &mut bool,
+    events: &mut Vec<GripEvent>,
+) {
     let Some(g) = &mut r.grip else { return };
     let Some(j) = p.joints.get(g.joint) else {
         r.grip = None;
@@ -263,7 +318,11 @@ pub fn grip_after_step(p: &mut Physics, r: &mut Robot, objects: &[Object], tick:
             tick,
             robot: r.id.clone(),
             feature: g.feature.into(),
-            kind: GripEventKind::Slipped { load_n: load, capacity_n: cap, clearance_m: clearance },
+            kind: GripEventKind::Slipped {
+                load_n: load,
+                capacity_n: cap,
+                clearance_m: clearance,
+            },
         });
         r.jaws.force_n = 0.0;
         *slipped = true;

@@ -74,8 +74,17 @@ struct Part {
     half: Vector,
 }
 
-fn body(p: &mut Physics, pose: Pose, half: Vector, mass_kg: f32, parts: &[Part]) -> (RigidBodyHandle, Vec<Feature>) {
-    let rb = RigidBodyBuilder::dynamic().pose(pose).can_sleep(false).build();
+fn body(
+    p: &mut Physics,
+    pose: Pose,
+    half: Vector,
+    mass_kg: f32,
+    parts: &[Part],
+) -> (RigidBodyHandle, Vec<Feature>) {
+    let rb = RigidBodyBuilder::dynamic()
+        .pose(pose)
+        .can_sleep(false)
+        .build();
     let mut colliders = vec![cuboid(half, Vector::ZERO, mass_kg)];
     for part in parts {
         colliders.push(cuboid(part.half, part.center, 0.02));
@@ -84,7 +93,13 @@ fn body(p: &mut Physics, pose: Pose, half: Vector, mass_kg: f32, parts: &[Part])
     let features = parts
         .iter()
         .zip(cs.iter().skip(1))
-        .map(|(part, &c)| Feature { name: part.name, body: h, collider: c, half_m: part.half, center_m: part.center })
+        .map(|(part, &c)| Feature {
+            name: part.name,
+            body: h,
+            collider: c,
+            half_m: part.half,
+            center_m: part.center,
+        })
         .collect();
     (h, features)
 }
@@ -94,7 +109,11 @@ pub fn build(p: &mut Physics, o: &ObjectPlacement, support_z_m: f32) -> Object {
     let yaw = (o.yaw_deg as f32).to_radians();
     let at = |x: f32, y: f32, z: f32| {
         let (s, c) = yaw.sin_cos();
-        Vector::new(o.center_m[0] as f32 + c * x - s * y, o.center_m[1] as f32 + s * x + c * y, support_z_m + z)
+        Vector::new(
+            o.center_m[0] as f32 + c * x - s * y,
+            o.center_m[1] as f32 + s * x + c * y,
+            support_z_m + z,
+        )
     };
     let rot = Rotation::from_rotation_z(yaw);
     match o.kind {
@@ -102,24 +121,74 @@ pub fn build(p: &mut Physics, o: &ObjectPlacement, support_z_m: f32) -> Object {
             let half = Vector::new(0.15, 0.225, 0.05);
             let mass = o.mass_kg.unwrap_or(2.0) as f32;
             let parts = [
-                Part { name: "handle", center: Vector::new(-0.17, 0.0, 0.0), half: Vector::new(0.015, 0.07, 0.008) },
-                Part { name: "back lip", center: Vector::new(0.162, 0.0, -0.02), half: Vector::new(0.012, 0.15, 0.006) },
+                Part {
+                    name: "handle",
+                    center: Vector::new(-0.17, 0.0, 0.0),
+                    half: Vector::new(0.015, 0.07, 0.008),
+                },
+                Part {
+                    name: "back lip",
+                    center: Vector::new(0.162, 0.0, -0.02),
+                    half: Vector::new(0.012, 0.15, 0.006),
+                },
             ];
-            let (h, features) = body(p, Pose::from_parts(at(0.0, 0.0, half.z), rot), half, mass, &parts);
-            Object { kind: o.kind, bodies: vec![h], body_half_m: vec![half], features, hinge: None, support_z_m }
+            let (h, features) = body(
+                p,
+                Pose::from_parts(at(0.0, 0.0, half.z), rot),
+                half,
+                mass,
+                &parts,
+            );
+            Object {
+                kind: o.kind,
+                bodies: vec![h],
+                body_half_m: vec![half],
+                features,
+                hinge: None,
+                support_z_m,
+            }
         }
         ObjectKind::Scale => {
             let half = Vector::new(0.16, 0.16, 0.025);
             let mass = o.mass_kg.unwrap_or(4.0) as f32;
             let parts = [
-                Part { name: "near rim", center: Vector::new(-0.175, 0.0, 0.005), half: Vector::new(0.015, 0.10, 0.01) },
-                Part { name: "far rim", center: Vector::new(0.175, 0.0, 0.005), half: Vector::new(0.015, 0.10, 0.01) },
-                Part { name: "right rim", center: Vector::new(0.0, -0.175, 0.005), half: Vector::new(0.10, 0.015, 0.01) },
+                Part {
+                    name: "near rim",
+                    center: Vector::new(-0.175, 0.0, 0.005),
+                    half: Vector::new(0.015, 0.10, 0.01),
+                },
+                Part {
+                    name: "far rim",
+                    center: Vector::new(0.175, 0.0, 0.005),
+                    half: Vector::new(0.015, 0.10, 0.01),
+                },
+                Part {
+                    name: "right rim",
+                    center: Vector::new(0.0, -0.175, 0.005),
+                    half: Vector::new(0.10, 0.015, 0.01),
+                },
                 // At the far bottom edge, on the line a flip pivots about.
-                Part { name: "corner tab", center: Vector::new(0.16, 0.175, -0.015), half: Vector::new(0.02, 0.015, 0.01) },
+                Part {
+                    name: "corner tab",
+                    center: Vector::new(0.16, 0.175, -0.015),
+                    half: Vector::new(0.02, 0.015, 0.01),
+                },
             ];
-            let (h, features) = body(p, Pose::from_parts(at(0.0, 0.0, half.z), rot), half, mass, &parts);
-            Object { kind: o.kind, bodies: vec![h], body_half_m: vec![half], features, hinge: None, support_z_m }
+            let (h, features) = body(
+                p,
+                Pose::from_parts(at(0.0, 0.0, half.z), rot),
+                half,
+                mass,
+                &parts,
+            );
+            Object {
+                kind: o.kind,
+                bodies: vec![h],
+                body_half_m: vec![half],
+                features,
+                hinge: None,
+                support_z_m,
+            }
         }
         ObjectKind::Chair => {
             // Frame A (front frame) on the floor, frame B (rear legs) folded onto it;
@@ -130,10 +199,24 @@ pub fn build(p: &mut Physics, o: &ObjectPlacement, support_z_m: f32) -> Object {
             let ma = o.mass_kg.map(|m| m * 0.57).unwrap_or(2.0) as f32;
             let mb = o.mass_kg.map(|m| m * 0.43).unwrap_or(1.5) as f32;
             let (ax, bx) = (0.025, 0.02);
-            let pa = [Part { name: "hinge tab", center: Vector::new(ha.x + 0.02, 0.0, 0.018), half: Vector::new(0.02, 0.08, 0.008) }];
-            let pb = [Part { name: "top bar", center: Vector::new(-hb.x - 0.015, 0.0, 0.0), half: Vector::new(0.015, 0.08, 0.008) }];
+            let pa = [Part {
+                name: "hinge tab",
+                center: Vector::new(ha.x + 0.02, 0.0, 0.018),
+                half: Vector::new(0.02, 0.08, 0.008),
+            }];
+            let pb = [Part {
+                name: "top bar",
+                center: Vector::new(-hb.x - 0.015, 0.0, 0.0),
+                half: Vector::new(0.015, 0.08, 0.008),
+            }];
             let (a, mut fa) = body(p, Pose::from_parts(at(ax, 0.0, ha.z), rot), ha, ma, &pa);
-            let (b, fb) = body(p, Pose::from_parts(at(bx, 0.0, 2.0 * ha.z + hb.z + 0.001), rot), hb, mb, &pb);
+            let (b, fb) = body(
+                p,
+                Pose::from_parts(at(bx, 0.0, 2.0 * ha.z + hb.z + 0.001), rot),
+                hb,
+                mb,
+                &pb,
+            );
             // Hinge axis along y at B's +x end, between the frames.
             let hinge_x = bx + hb.x;
             let hinge_local_a = Vector::new(hinge_x - ax, 0.0, ha.z);
@@ -145,7 +228,14 @@ pub fn build(p: &mut Physics, o: &ObjectPlacement, support_z_m: f32) -> Object {
                 .contacts_enabled(false);
             let hinge = p.joints.insert(a, b, joint, true);
             fa.extend(fb);
-            Object { kind: o.kind, bodies: vec![a, b], body_half_m: vec![ha, hb], features: fa, hinge: Some(hinge), support_z_m }
+            Object {
+                kind: o.kind,
+                bodies: vec![a, b],
+                body_half_m: vec![ha, hb],
+                features: fa,
+                hinge: Some(hinge),
+                support_z_m,
+            }
         }
     }
 }
@@ -165,7 +255,11 @@ impl Object {
             for sx in [-1.0, 1.0] {
                 for sy in [-1.0, 1.0] {
                     for sz in [-1.0, 1.0] {
-                        let corner = pose.transform_point(Vector::new(sx * half.x, sy * half.y, sz * half.z));
+                        let corner = pose.transform_point(Vector::new(
+                            sx * half.x,
+                            sy * half.y,
+                            sz * half.z,
+                        ));
                         lowest = lowest.min(corner.z);
                     }
                 }

@@ -46,7 +46,10 @@ pub struct Physics {
 
 impl std::fmt::Debug for Physics {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Physics").field("bodies", &self.bodies.len()).field("colliders", &self.colliders.len()).finish_non_exhaustive()
+        f.debug_struct("Physics")
+            .field("bodies", &self.bodies.len())
+            .field("colliders", &self.colliders.len())
+            .finish_non_exhaustive()
     }
 }
 
@@ -56,9 +59,11 @@ pub const SUBSTEPS: usize = 8;
 impl Physics {
     /// An empty world with z up and a fixed step of `dt_s` seconds.
     pub fn new(dt_s: f32) -> Physics {
-        let mut params = IntegrationParameters::default();
-        params.dt = dt_s;
-        params.num_solver_iterations = SUBSTEPS;
+        let params = IntegrationParameters {
+            dt: dt_s,
+            num_solver_iterations: SUBSTEPS,
+            ..Default::default()
+        };
         Physics {
             gravity: Vector::new(0.0, 0.0, -9.81),
             params,
@@ -100,9 +105,16 @@ impl Physics {
     }
 
     /// Adds a body with its colliders.
-    pub fn add_body(&mut self, body: RigidBody, colliders: Vec<Collider>) -> (RigidBodyHandle, Vec<ColliderHandle>) {
+    pub fn add_body(
+        &mut self,
+        body: RigidBody,
+        colliders: Vec<Collider>,
+    ) -> (RigidBodyHandle, Vec<ColliderHandle>) {
         let h = self.bodies.insert(body);
-        let cs = colliders.into_iter().map(|c| self.colliders.insert_with_parent(c, h, &mut self.bodies)).collect();
+        let cs = colliders
+            .into_iter()
+            .map(|c| self.colliders.insert_with_parent(c, h, &mut self.bodies))
+            .collect();
         (h, cs)
     }
 
@@ -112,10 +124,24 @@ impl Physics {
     }
 
     /// A short-lived query view (after a step).
-    pub fn cast_ray(&self, origin: Vector, dir: Vector, max_m: f32, exclude: RigidBodyHandle, also_exclude: RigidBodyHandle) -> Option<f32> {
-        let skip = |_h: ColliderHandle, c: &Collider| c.parent() != Some(exclude) && c.parent() != Some(also_exclude);
+    pub fn cast_ray(
+        &self,
+        origin: Vector,
+        dir: Vector,
+        max_m: f32,
+        exclude: RigidBodyHandle,
+        also_exclude: RigidBodyHandle,
+    ) -> Option<f32> {
+        let skip = |_h: ColliderHandle, c: &Collider| {
+            c.parent() != Some(exclude) && c.parent() != Some(also_exclude)
+        };
         let filter = QueryFilter::default().exclude_sensors().predicate(&skip);
-        let qp = self.broad_phase.as_query_pipeline(self.narrow_phase.query_dispatcher(), &self.bodies, &self.colliders, filter);
+        let qp = self.broad_phase.as_query_pipeline(
+            self.narrow_phase.query_dispatcher(),
+            &self.bodies,
+            &self.colliders,
+            filter,
+        );
         let ray = Ray::new(origin, dir.normalize());
         qp.cast_ray(&ray, max_m, true).map(|(_, toi)| toi)
     }

@@ -35,7 +35,13 @@ fn yaw_quat(yaw: f32) -> [f32; 4] {
     [0.0, 0.0, (yaw / 2.0).sin(), (yaw / 2.0).cos()]
 }
 
-fn cube_entity(frame: &str, id: &str, size: [f32; 3], offset: [f32; 3], color: [f32; 4]) -> serde_json::Value {
+fn cube_entity(
+    frame: &str,
+    id: &str,
+    size: [f32; 3],
+    offset: [f32; 3],
+    color: [f32; 4],
+) -> serde_json::Value {
     json!({
         "timestamp": stamp(0.0), "frame_id": frame, "id": id, "lifetime": {"sec": 0, "nsec": 0},
         "frame_locked": true, "metadata": [], "arrows": [],
@@ -51,66 +57,136 @@ fn body_frames(objects: &[Object]) -> Vec<(String, [f32; 3])> {
     let mut out = Vec::new();
     for (oi, o) in objects.iter().enumerate() {
         for (bi, half) in o.body_half_m.iter().enumerate() {
-            out.push((format!("object{oi}/body{bi}"), [2.0 * half.x, 2.0 * half.y, 2.0 * half.z]));
+            out.push((
+                format!("object{oi}/body{bi}"),
+                [2.0 * half.x, 2.0 * half.y, 2.0 * half.z],
+            ));
         }
     }
     out
 }
 
 /// The world's stream as MCAP bytes: `/scene` once, `/tf` and `/world` at 50 Hz.
-pub fn mcap_bytes(world: &World, metadata: BTreeMap<String, String>) -> Result<Vec<u8>, mcap::McapError> {
+pub fn mcap_bytes(
+    world: &World,
+    metadata: BTreeMap<String, String>,
+) -> Result<Vec<u8>, mcap::McapError> {
     let mut w = mcap::WriteOptions::new()
         .profile("manyhands-world")
         .library(concat!("manyhands-world ", env!("CARGO_PKG_VERSION")))
         .create(Cursor::new(Vec::new()))?;
-    let s_tf = w.add_schema("foxglove.FrameTransforms", "jsonschema", FRAME_TRANSFORMS_SCHEMA.as_bytes())?;
-    let s_scene = w.add_schema("foxglove.SceneUpdate", "jsonschema", SCENE_UPDATE_SCHEMA.as_bytes())?;
-    let s_world = w.add_schema("manyhands.WorldTick", "jsonschema", ROBOTS_SCHEMA.as_bytes())?;
+    let s_tf = w.add_schema(
+        "foxglove.FrameTransforms",
+        "jsonschema",
+        FRAME_TRANSFORMS_SCHEMA.as_bytes(),
+    )?;
+    let s_scene = w.add_schema(
+        "foxglove.SceneUpdate",
+        "jsonschema",
+        SCENE_UPDATE_SCHEMA.as_bytes(),
+    )?;
+    let s_world = w.add_schema(
+        "manyhands.WorldTick",
+        "jsonschema",
+        ROBOTS_SCHEMA.as_bytes(),
+    )?;
     let none = BTreeMap::new();
     let c_tf = w.add_channel(s_tf, "/tf", "json", &none)?;
     let c_scene = w.add_channel(s_scene, "/scene", "json", &none)?;
     let c_world = w.add_channel(s_world, "/world", "json", &none)?;
 
-    let mut entities = vec![cube_entity("world", "floor", [4.0, 4.0, 0.01], [0.6, 0.0, -0.005], [0.85, 0.85, 0.8, 1.0])];
+    let mut entities = vec![cube_entity(
+        "world",
+        "floor",
+        [4.0, 4.0, 0.01],
+        [0.6, 0.0, -0.005],
+        [0.85, 0.85, 0.8, 1.0],
+    )];
     if let Some(t) = &world.scene.table {
         let h = t.height_m as f32;
         entities.push(cube_entity(
             "world",
             "table",
-            [2.0 * t.half_extents_m[0] as f32, 2.0 * t.half_extents_m[1] as f32, 0.03],
+            [
+                2.0 * t.half_extents_m[0] as f32,
+                2.0 * t.half_extents_m[1] as f32,
+                0.03,
+            ],
             [t.center_m[0] as f32, t.center_m[1] as f32, h - 0.015],
             [0.55, 0.4, 0.25, 1.0],
         ));
     }
     for r in &world.robots {
-        let color = if r.vertical_jaws() { [0.2, 0.45, 0.9, 1.0] } else { [0.9, 0.5, 0.15, 1.0] };
-        entities.push(cube_entity(&r.id, &format!("{}/base", r.id), [2.0 * BASE_HALF.x, 2.0 * BASE_HALF.y, 2.0 * BASE_HALF.z], [0.0; 3], color));
-        entities.push(cube_entity(&format!("{}/tool", r.id), &format!("{}/tool", r.id), [0.03, 0.16, 0.04], [0.0; 3], [0.3, 0.3, 0.3, 1.0]));
+        let color = if r.vertical_jaws() {
+            [0.2, 0.45, 0.9, 1.0]
+        } else {
+            [0.9, 0.5, 0.15, 1.0]
+        };
+        entities.push(cube_entity(
+            &r.id,
+            &format!("{}/base", r.id),
+            [2.0 * BASE_HALF.x, 2.0 * BASE_HALF.y, 2.0 * BASE_HALF.z],
+            [0.0; 3],
+            color,
+        ));
+        entities.push(cube_entity(
+            &format!("{}/tool", r.id),
+            &format!("{}/tool", r.id),
+            [0.03, 0.16, 0.04],
+            [0.0; 3],
+            [0.3, 0.3, 0.3, 1.0],
+        ));
     }
     let frames = body_frames(&world.objects);
     for (name, size) in &frames {
-        entities.push(cube_entity(name, name, *size, [0.0; 3], [0.8, 0.2, 0.2, 1.0]));
+        entities.push(cube_entity(
+            name,
+            name,
+            *size,
+            [0.0; 3],
+            [0.8, 0.2, 0.2, 1.0],
+        ));
     }
     let scene = json!({"deletions": [], "entities": entities});
     let header = |channel_id, seq: u32, t_s: f64| {
         let ns = (t_s * 1e9).round() as u64;
-        mcap::records::MessageHeader { channel_id, sequence: seq, log_time: ns, publish_time: ns }
+        mcap::records::MessageHeader {
+            channel_id,
+            sequence: seq,
+            log_time: ns,
+            publish_time: ns,
+        }
     };
-    w.write_to_known_channel(&header(c_scene, 0, 0.0), &serde_json::to_vec(&scene).expect("json"))?;
+    w.write_to_known_channel(
+        &header(c_scene, 0, 0.0),
+        &serde_json::to_vec(&scene).expect("json"),
+    )?;
 
-    let mut seq = 0u32;
-    for rec in world.records.iter().filter(|r| r.tick % 2 == 0) {
+    for (seq, rec) in world.records.iter().filter(|r| r.tick % 2 == 0).enumerate() {
+        let seq = seq as u32;
         let mut transforms = Vec::new();
         for (r, x) in world.robots.iter().zip(&rec.robots) {
             transforms.push(tf(rec.t_s, &r.id, [x[0], x[1], BASE_Z], yaw_quat(x[2])));
             let (s, c) = x[2].sin_cos();
-            let tool = [x[0] + c * CARRIAGE_X0, x[1] + s * CARRIAGE_X0, JAW_Z0 + x[3]];
+            let tool = [
+                x[0] + c * CARRIAGE_X0,
+                x[1] + s * CARRIAGE_X0,
+                JAW_Z0 + x[3],
+            ];
             transforms.push(tf(rec.t_s, &format!("{}/tool", r.id), tool, yaw_quat(x[2])));
         }
         for ((name, _), b) in frames.iter().zip(&rec.bodies) {
-            transforms.push(tf(rec.t_s, name, [b[0], b[1], b[2]], [b[3], b[4], b[5], b[6]]));
+            transforms.push(tf(
+                rec.t_s,
+                name,
+                [b[0], b[1], b[2]],
+                [b[3], b[4], b[5], b[6]],
+            ));
         }
-        w.write_to_known_channel(&header(c_tf, seq, rec.t_s), &serde_json::to_vec(&json!({"transforms": transforms})).expect("json"))?;
+        w.write_to_known_channel(
+            &header(c_tf, seq, rec.t_s),
+            &serde_json::to_vec(&json!({"transforms": transforms})).expect("json"),
+        )?;
         let robots: Vec<serde_json::Value> = world
             .robots
             .iter()
@@ -121,11 +197,17 @@ pub fn mcap_bytes(world: &World, metadata: BTreeMap<String, String>) -> Result<V
                        "command": {"v_mps": c[0], "w_radps": c[1], "lift_mode": c[2], "lift_value": c[3], "gripper_mode": c[4], "gripper_value": c[5]}})
             })
             .collect();
-        let msg = json!({"tick": rec.tick, "t_s": rec.t_s, "robots": robots, "measures": rec.measures});
-        w.write_to_known_channel(&header(c_world, seq, rec.t_s), &serde_json::to_vec(&msg).expect("json"))?;
-        seq += 1;
+        let msg =
+            json!({"tick": rec.tick, "t_s": rec.t_s, "robots": robots, "measures": rec.measures});
+        w.write_to_known_channel(
+            &header(c_world, seq, rec.t_s),
+            &serde_json::to_vec(&msg).expect("json"),
+        )?;
     }
-    w.write_metadata(&mcap::records::Metadata { name: "manyhands.world".into(), metadata })?;
+    w.write_metadata(&mcap::records::Metadata {
+        name: "manyhands.world".into(),
+        metadata,
+    })?;
     w.finish()?;
     Ok(w.into_inner().into_inner())
 }
@@ -135,13 +217,22 @@ pub fn csv(world: &World) -> String {
     let mut out = String::from("tick,t_s");
     for r in &world.robots {
         let id = &r.id;
-        let _ = write!(out, ",{id}_x_m,{id}_y_m,{id}_yaw_rad,{id}_lift_m,{id}_jaw_force_n,{id}_held");
+        let _ = write!(
+            out,
+            ",{id}_x_m,{id}_y_m,{id}_yaw_rad,{id}_lift_m,{id}_jaw_force_n,{id}_held"
+        );
     }
-    out.push_str(",object_x_m,object_y_m,object_z_m,tilt_deg,clearance_m,pivot_shift_m,hinge_deg\n");
+    out.push_str(
+        ",object_x_m,object_y_m,object_z_m,tilt_deg,clearance_m,pivot_shift_m,hinge_deg\n",
+    );
     for rec in &world.records {
         let _ = write!(out, "{},{:.3}", rec.tick, rec.t_s);
         for x in &rec.robots {
-            let _ = write!(out, ",{:.5},{:.5},{:.5},{:.5},{:.2},{}", x[0], x[1], x[2], x[3], x[5], x[6] as u8);
+            let _ = write!(
+                out,
+                ",{:.5},{:.5},{:.5},{:.5},{:.2},{}",
+                x[0], x[1], x[2], x[3], x[5], x[6] as u8
+            );
         }
         let b = rec.bodies.first().copied().unwrap_or([0.0; 7]);
         let m = &rec.measures;

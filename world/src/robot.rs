@@ -144,7 +144,11 @@ pub struct Robot {
 
 impl std::fmt::Debug for Robot {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Robot").field("id", &self.id).field("x", &self.x_m).field("y", &self.y_m).finish_non_exhaustive()
+        f.debug_struct("Robot")
+            .field("id", &self.id)
+            .field("x", &self.x_m)
+            .field("y", &self.y_m)
+            .finish_non_exhaustive()
     }
 }
 
@@ -154,18 +158,41 @@ fn base_pose(x: f32, y: f32, yaw: f32) -> Pose {
 
 impl Robot {
     /// Builds a robot of type `spec` where the scene places it.
-    pub fn build(p: &mut Physics, placement: &RobotPlacement, spec: &RobotType, seed: u64) -> Robot {
-        let (x, y, yaw) = (placement.pose_m[0] as f32, placement.pose_m[1] as f32, (placement.yaw_deg as f32).to_radians());
-        let base_rb = RigidBodyBuilder::kinematic_position_based().pose(base_pose(x, y, yaw)).build();
+    pub fn build(
+        p: &mut Physics,
+        placement: &RobotPlacement,
+        spec: &RobotType,
+        seed: u64,
+    ) -> Robot {
+        let (x, y, yaw) = (
+            placement.pose_m[0] as f32,
+            placement.pose_m[1] as f32,
+            (placement.yaw_deg as f32).to_radians(),
+        );
+        let base_rb = RigidBodyBuilder::kinematic_position_based()
+            .pose(base_pose(x, y, yaw))
+            .build();
         let base_col = ColliderBuilder::cuboid(BASE_HALF.x, BASE_HALF.y, BASE_HALF.z)
             .friction(0.8)
-            .collision_groups(InteractionGroups::new(groups::ROBOT, groups::OBJECT | groups::FIXED | groups::ROBOT, InteractionTestMode::And))
-            .active_collision_types(ActiveCollisionTypes::default() | ActiveCollisionTypes::KINEMATIC_FIXED | ActiveCollisionTypes::KINEMATIC_KINEMATIC)
+            .collision_groups(InteractionGroups::new(
+                groups::ROBOT,
+                groups::OBJECT | groups::FIXED | groups::ROBOT,
+                InteractionTestMode::And,
+            ))
+            .active_collision_types(
+                ActiveCollisionTypes::default()
+                    | ActiveCollisionTypes::KINEMATIC_FIXED
+                    | ActiveCollisionTypes::KINEMATIC_KINEMATIC,
+            )
             .build();
         let (base, bc) = p.add_body(base_rb, vec![base_col]);
 
-        let carriage_pose = base_pose(x, y, yaw) * Pose::from_translation(Vector::new(CARRIAGE_X0, 0.0, JAW_Z0 - BASE_Z));
-        let carriage_rb = RigidBodyBuilder::dynamic().pose(carriage_pose).can_sleep(false).build();
+        let carriage_pose = base_pose(x, y, yaw)
+            * Pose::from_translation(Vector::new(CARRIAGE_X0, 0.0, JAW_Z0 - BASE_Z));
+        let carriage_rb = RigidBodyBuilder::dynamic()
+            .pose(carriage_pose)
+            .can_sleep(false)
+            .build();
         // The carriage's own collider only carries its mass: it touches nothing.
         let mass_col = ColliderBuilder::cuboid(0.015, 0.08, 0.02)
             .mass(CARRIAGE_KG)
@@ -174,13 +201,20 @@ impl Robot {
         let gap_col = ColliderBuilder::cuboid(GAP_HALF_DEPTH, PAD_HALF_WIDTH, 0.06)
             .translation(Vector::new(GAP_AHEAD, 0.0, 0.0))
             .sensor(true)
-            .collision_groups(InteractionGroups::new(groups::SENSOR, groups::OBJECT | groups::FIXED, InteractionTestMode::And))
+            .collision_groups(InteractionGroups::new(
+                groups::SENSOR,
+                groups::OBJECT | groups::FIXED,
+                InteractionTestMode::And,
+            ))
             .build();
         let (carriage, cs) = p.add_body(carriage_rb, vec![mass_col, gap_col]);
 
         let has_lift = spec.has_lift();
         let lift_force = (spec.max_lift_kg as f32 + CARRIAGE_KG) * 9.81;
-        let locked = JointAxesMask::LIN_Y | JointAxesMask::ANG_X | JointAxesMask::ANG_Y | JointAxesMask::ANG_Z;
+        let locked = JointAxesMask::LIN_Y
+            | JointAxesMask::ANG_X
+            | JointAxesMask::ANG_Y
+            | JointAxesMask::ANG_Z;
         let mut joint = GenericJointBuilder::new(locked)
             .local_anchor1(Vector::new(CARRIAGE_X0, 0.0, JAW_Z0 - BASE_Z))
             .local_anchor2(Vector::ZERO)
@@ -198,10 +232,18 @@ impl Robot {
             // No lift axis: the jaws sit on a soft vertical mount, so holding an edge
             // never carries the object's weight.
             joint = joint
-                .limits(JointAxis::LinZ, [-0.03, 0.03 + CARRIAGE_KG * 9.81 / MOUNT_N_PER_M])
+                .limits(
+                    JointAxis::LinZ,
+                    [-0.03, 0.03 + CARRIAGE_KG * 9.81 / MOUNT_N_PER_M],
+                )
                 .motor_model(JointAxis::LinZ, MotorModel::ForceBased)
                 // Preloaded against the carriage's own weight: at rest the jaws sit at JAW_Z0.
-                .motor_position(JointAxis::LinZ, CARRIAGE_KG * 9.81 / MOUNT_N_PER_M, MOUNT_N_PER_M, 30.0);
+                .motor_position(
+                    JointAxis::LinZ,
+                    CARRIAGE_KG * 9.81 / MOUNT_N_PER_M,
+                    MOUNT_N_PER_M,
+                    30.0,
+                );
         }
         let mount = p.joints.insert(base, carriage, joint.build(), true);
         Robot {
@@ -220,7 +262,12 @@ impl Robot {
             prev_v_mps: 0.0,
             travelled_m: 0.0,
             lift_target_m: 0.0,
-            jaws: Jaws { opening_m: spec.jaw_opening_m() as f32, force_n: 0.0, mode: gripper_mode::HOLD, target: 0.0 },
+            jaws: Jaws {
+                opening_m: spec.jaw_opening_m() as f32,
+                force_n: 0.0,
+                mode: gripper_mode::HOLD,
+                target: 0.0,
+            },
             grip: None,
             commands: Commands::default(),
             hold: hold_reason::NO_CONTROLLER,
@@ -239,8 +286,13 @@ impl Robot {
 
     /// The carriage's pose relative to the base: (wrist deflection, lift height), m.
     pub fn carriage_offset(&self, p: &Physics) -> (f32, f32) {
-        let rel = p.bodies[self.base].position().inv_mul(p.bodies[self.carriage].position());
-        (rel.translation.x - CARRIAGE_X0, rel.translation.z - (JAW_Z0 - BASE_Z))
+        let rel = p.bodies[self.base]
+            .position()
+            .inv_mul(p.bodies[self.carriage].position());
+        (
+            rel.translation.x - CARRIAGE_X0,
+            rel.translation.z - (JAW_Z0 - BASE_Z),
+        )
     }
 
     /// Holds the motors: base stopping, lift and jaws kept where they are.
@@ -250,7 +302,12 @@ impl Robot {
             self.lift_target_m = lift.max(0.0);
         }
         self.hold = reason;
-        self.commands = Commands { v_mps: 0.0, w_radps: 0.0, lift_mode: lift_mode::HOLD, lift_value: 0.0 };
+        self.commands = Commands {
+            v_mps: 0.0,
+            w_radps: 0.0,
+            lift_mode: lift_mode::HOLD,
+            lift_value: 0.0,
+        };
         if self.jaws.mode != gripper_mode::HOLD {
             self.jaws.mode = gripper_mode::HOLD;
         }
@@ -258,7 +315,12 @@ impl Robot {
 
     /// Accepts a tick's commands, clamping what is out of range and refusing what is
     /// not a number. Returns how many values were refused or clamped.
-    pub fn accept(&mut self, base: &payload::BaseCommand, lift: &payload::LiftCommand, gripper: &payload::GripperCommand) -> u32 {
+    pub fn accept(
+        &mut self,
+        base: &payload::BaseCommand,
+        lift: &payload::LiftCommand,
+        gripper: &payload::GripperCommand,
+    ) -> u32 {
         if lift.mode == lift_mode::HOLD && self.commands.lift_mode != lift_mode::HOLD {
             // Holding means holding where the carriage is, not where a target ran to.
             self.hold_lift_here = true;
@@ -330,7 +392,11 @@ impl Robot {
     /// Moves the base and sets the motors for the coming step.
     pub fn actuate(&mut self, p: &mut Physics, dt: f32) {
         let held = self.hold != hold_reason::NONE;
-        let (v_cmd, w_cmd) = if held { (0.0, 0.0) } else { (self.commands.v_mps, self.commands.w_radps) };
+        let (v_cmd, w_cmd) = if held {
+            (0.0, 0.0)
+        } else {
+            (self.commands.v_mps, self.commands.w_radps)
+        };
         self.prev_v_mps = self.v_mps;
         self.v_mps += (v_cmd - self.v_mps).clamp(-BASE_ACCEL * dt, BASE_ACCEL * dt);
         self.w_radps += (w_cmd - self.w_radps).clamp(-YAW_ACCEL * dt, YAW_ACCEL * dt);
@@ -352,24 +418,34 @@ impl Robot {
                     // The target leads the carriage by at most 2 cm: a stalled lift does
                     // not wind up a target it would jump to later.
                     lift_mode::VELOCITY => {
-                        self.lift_target_m = (self.lift_target_m + self.commands.lift_value * dt).clamp(actual - 0.02, actual + 0.02);
+                        self.lift_target_m = (self.lift_target_m + self.commands.lift_value * dt)
+                            .clamp(actual - 0.02, actual + 0.02);
                     }
                     lift_mode::POSITION => {
                         let step = 0.1 * dt;
-                        self.lift_target_m += (self.commands.lift_value - self.lift_target_m).clamp(-step, step);
+                        self.lift_target_m +=
+                            (self.commands.lift_value - self.lift_target_m).clamp(-step, step);
                     }
                     _ => {}
                 }
             }
             self.lift_target_m = self.lift_target_m.clamp(0.0, travel);
             if let Some(j) = p.joints.get_mut(self.mount, true) {
-                j.data.set_motor_position(JointAxis::LinZ, self.lift_target_m, LIFT_N_PER_M, 250.0);
+                j.data
+                    .set_motor_position(JointAxis::LinZ, self.lift_target_m, LIFT_N_PER_M, 250.0);
             }
         }
     }
 
     /// Measures the sensors after a step (with the robot's seeded sensor noise).
-    pub fn sense(&mut self, p: &Physics, tick: u64, time_ns: u64, dt: f32, noise_scale: f32) -> payload::SensorFrame {
+    pub fn sense(
+        &mut self,
+        p: &Physics,
+        tick: u64,
+        time_ns: u64,
+        dt: f32,
+        noise_scale: f32,
+    ) -> payload::SensorFrame {
         use rand::Rng;
         let (wrist, lift) = self.carriage_offset(p);
         let touching = self.touching(p);
@@ -385,7 +461,9 @@ impl Robot {
         let carriage = p.bodies[self.carriage].position();
         let fwd = p.bodies[self.base].rotation() * Vector::X;
         let origin = carriage.translation + fwd * (GAP_AHEAD - GAP_HALF_DEPTH);
-        let distance = p.cast_ray(origin, fwd, RAY_MAX_M, self.base, self.carriage).unwrap_or(RAY_MAX_M);
+        let distance = p
+            .cast_ray(origin, fwd, RAY_MAX_M, self.base, self.carriage)
+            .unwrap_or(RAY_MAX_M);
         let mut f = payload::SensorFrame::default();
         f.jaw_force.force_n = (self.jaws.force_n + n(0.3)).max(0.0);
         f.contact.touching = u8::from(touching || self.grip.is_some());
@@ -401,11 +479,23 @@ impl Robot {
             w_radps: self.w_radps,
             travelled_m: self.travelled_m,
         };
-        f.imu.accel_mps2 = [(self.v_mps - self.prev_v_mps) / dt + n(0.02), self.v_mps * self.w_radps + n(0.02), n(0.02)];
+        f.imu.accel_mps2 = [
+            (self.v_mps - self.prev_v_mps) / dt + n(0.02),
+            self.v_mps * self.w_radps + n(0.02),
+            n(0.02),
+        ];
         f.imu.gyro_radps = [n(0.002), n(0.002), self.w_radps + n(0.002)];
-        f.range = payload::Range { stamp: payload::Stamp::default(), distance_m: (distance + n(0.002)).max(0.0), max_m: RAY_MAX_M };
+        f.range = payload::Range {
+            stamp: payload::Stamp::default(),
+            distance_m: (distance + n(0.002)).max(0.0),
+            max_m: RAY_MAX_M,
+        };
         f.load.forward_n = wrist * WRIST_N_PER_M + n(0.1);
-        f.load.vertical_n = if self.spec.has_lift() { (self.lift_target_m - lift) * LIFT_N_PER_M } else { 0.0 };
+        f.load.vertical_n = if self.spec.has_lift() {
+            (self.lift_target_m - lift) * LIFT_N_PER_M
+        } else {
+            0.0
+        };
         f.status = payload::Status {
             stamp: payload::Stamp::default(),
             motors_held: u8::from(self.hold != hold_reason::NONE),
@@ -418,7 +508,9 @@ impl Robot {
 
     /// Whether anything but the floor is inside the jaw volume.
     pub fn touching(&self, p: &Physics) -> bool {
-        p.narrow_phase.intersection_pairs_with(self.gap).any(|(_, _, hit)| hit)
+        p.narrow_phase
+            .intersection_pairs_with(self.gap)
+            .any(|(_, _, hit)| hit)
     }
 
     /// Resizes the jaw volume to the current opening (vertical or horizontal jaws).

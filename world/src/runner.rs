@@ -22,7 +22,9 @@ use std::time::{Duration, Instant};
 
 use manyhands_basic_nodes::config::{node, reap_dead_nodes};
 use manyhands_basic_nodes::iceoryx2::prelude::*;
-use manyhands_basic_nodes::payload::{CommandFrame, answer_flags, hold_reason};
+use manyhands_basic_nodes::payload::{
+    BaseCommand, CommandFrame, GATE_TICK, GripperCommand, LiftCommand, answer_flags, hold_reason,
+};
 use manyhands_basic_nodes::services::drain;
 use manyhands_basic_nodes::{PortError, RobotNodes};
 use manyhands_shared::keys::{WORLD_NODE, agent_node};
@@ -37,12 +39,21 @@ use crate::sim::{DT_S, World};
 pub enum Clock {
     /// Advance when every controller has answered.
     Lockstep,
+    /// Lockstep, and no faster than the wall clock times `rtf` (deterministic like
+    /// lockstep, slow enough to watch or to talk to).
+    Paced {
+        /// Simulated seconds per wall second, at most.
+        rtf: f64,
+    },
     /// Advance with the wall clock times `rtf`.
     Realtime {
         /// Simulated seconds per wall second.
         rtf: f64,
     },
 }
+
+/// In real time, commands up to this many ticks old still drive a robot.
+pub const REALTIME_COMMAND_TICKS: u64 = 3;
 
 /// How to run.
 #[derive(Debug, Clone)]
@@ -122,6 +133,13 @@ struct Link {
     flags: u32,
     missed: u64,
     pending: Option<CommandFrame>,
+    /// The newest command of each motor: a controller publishes them one by one, and
+    /// a poll between two of them must not lose the first.
+    parts: (
+        Option<BaseCommand>,
+        Option<LiftCommand>,
+        Option<GripperCommand>,
+    ),
     last_good: u64,
     holds: Vec<HoldSpan>,
 }
@@ -129,6 +147,7 @@ struct Link {
 fn reason_name(r: u8) -> &'static str {
     match r {
         hold_reason::NO_CONTROLLER => "no controller",
+        hold_reason::STARTING => "starting",
         hold_reason::CONTROLLER_DEAD => "controller dead",
         hold_reason::CONTROLLER_SILENT => "controller silent",
         _ => "none",
@@ -148,15 +167,28 @@ fn set_hold(world: &mut World, links: &mut [Link], i: usize, reason: u8) {
         h.to_tick = Some(tick);
     }
     if reason != hold_reason::NONE {
-        links[i].holds.push(HoldSpan { from_tick: tick, to_tick: None, reason: reason_name(reason) });
+        links[i].holds.push(HoldSpan {
+            from_tick: tick,
+            to_tick: None,
+            reason: reason_name(reason),
+        });
     }
     world.set_hold(i, reason);
 }
 
 /// Runs the world until `stop` is set or `max_sim_s` passes.
-pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result<Report, PortError> {
+pub fn run(
+    world: &mut World,
+    cfg: &RunConfig,
+    stop: &Arc<AtomicBool>,
+) -> Result<Report, PortError> {
+    let realtime = matches!(cfg.clock, Clock::Realtime { .. });
     let node = node(&cfg.run, WORLD_NODE)?;
-    let nodes: Vec<RobotNodes> = world.robots.iter().map(|r| RobotNodes::open(&node, &r.id)).collect::<Result<_, _>>()?;
+    let nodes: Vec<RobotNodes> = world
+        .robots
+        .iter()
+        .map(|r| RobotNodes::open(&node, &r.id))
+        .collect::<Result<_, _>>()?;
     let mut links: Vec<Link> = world
         .robots
         .iter()
@@ -170,21 +202,32 @@ pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result
                 flags: 0,
                 missed: 0,
                 pending: None,
+                parts: (None, None, None),
                 last_good: 0,
-                holds: vec![HoldSpan { from_tick: 0, to_tick: None, reason: reason_name(hold_reason::NO_CONTROLLER) }],
+                holds: vec![HoldSpan {
+                    from_tick: 0,
+                    to_tick: None,
+                    reason: reason_name(hold_reason::NO_CONTROLLER),
+                }],
             })
         })
         .collect::<Result<_, PortError>>()?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| PortError::Open { what: "waitset".into(), reason: format!("{e:?}") })?;
+        .map_err(|e| PortError::Open {
+            what: "waitset".into(),
+            reason: format!("{e:?}"),
+        })?;
     let mut guards = Vec::new();
     for n in &nodes {
         guards.push(
             waitset
                 .attach_notification(n.answered())
-                .map_err(|e| PortError::Open { what: "waitset attach".into(), reason: format!("{e:?}") })?,
+                .map_err(|e| PortError::Open {
+                    what: "waitset attach".into(),
+                    reason: format!("{e:?}"),
+                })?,
         );
     }
     let agent_names: Vec<String> = world.robots.iter().map(|r| agent_node(&r.id)).collect();
@@ -207,15 +250,43 @@ pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result
                     l.lagging = false;
                 }
             }
-            if let (Some(b), Some(li), Some(g)) = (rx.base, rx.lift, rx.gripper)
-                && b.stamp.tick == tick
+            // Lockstep takes only the commands of this tick; real time takes the
+            // newest, up to a few ticks old (a late answer still drives the robot).
+            let fresh = |t: u64| {
+                if realtime {
+                    t + REALTIME_COMMAND_TICKS >= tick
+                } else {
+                    t == tick
+                }
+            };
+            if let Some(b) = rx.base {
+                l.parts.0 = Some(b);
+            }
+            if let Some(li) = rx.lift {
+                l.parts.1 = Some(li);
+            }
+            if let Some(g) = rx.gripper {
+                l.parts.2 = Some(g);
+            }
+            if let (Some(b), Some(li), Some(g)) = l.parts
+                && fresh(b.stamp.tick)
+                && li.stamp.tick == b.stamp.tick
+                && g.stamp.tick == b.stamp.tick
             {
-                l.pending = Some(CommandFrame { base: b, lift: li, gripper: g });
+                l.pending = Some(CommandFrame {
+                    base: b,
+                    lift: li,
+                    gripper: g,
+                });
             }
         }
         Ok(())
     };
-    let reap = |links: &mut [Link], world: &mut World, force: bool, reap_at: &mut Instant| -> Result<(), PortError> {
+    let reap = |links: &mut [Link],
+                world: &mut World,
+                force: bool,
+                reap_at: &mut Instant|
+     -> Result<(), PortError> {
         if !force && reap_at.elapsed() < Duration::from_millis(50) {
             return Ok(());
         }
@@ -233,20 +304,38 @@ pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result
         waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, d)
             .map(|_| ())
-            .map_err(|e| PortError::Io { what: "waitset".into(), reason: format!("{e:?}") })
+            .map_err(|e| PortError::Io {
+                what: "waitset".into(),
+                reason: format!("{e:?}"),
+            })
     };
 
     // Start gate: tick 0's sensors until every robot's controller is ready.
     let gate = Instant::now();
+    // Sensed once: sensing draws sensor noise, and how long the gate lasts must not
+    // change the run. The frames say `starting`: controllers answer them with flags
+    // only, and take the first real tick as their first.
+    for i in 0..links.len() {
+        set_hold(world, &mut links, i, hold_reason::STARTING);
+    }
+    let mut frames = world.sense();
+    for f in &mut frames {
+        f.set_stamp(manyhands_basic_nodes::payload::Stamp {
+            tick: GATE_TICK,
+            time_ns: 0,
+        });
+    }
     loop {
-        let frames = world.sense();
         for (n, f) in nodes.iter().zip(&frames) {
             n.publish(f)?;
         }
         wait(Duration::from_millis(20))?;
         poll(&mut links, world.tick)?;
-        let ready = links.iter().all(|l| l.attached && l.flags & (answer_flags::READY | answer_flags::STANDBY) != 0);
+        let ready = links
+            .iter()
+            .all(|l| l.attached && l.flags & (answer_flags::READY | answer_flags::STANDBY) != 0);
         if ready || stop.load(Ordering::Relaxed) {
+            tracing::info!(run = %cfg.run, waited_ms = gate.elapsed().as_millis() as u64, flags = ?links.iter().map(|l| l.flags).collect::<Vec<_>>(), "every controller ready: first tick");
             break;
         }
         if gate.elapsed() > cfg.start_timeout {
@@ -254,12 +343,18 @@ pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result
                 .robots
                 .iter()
                 .zip(&links)
-                .filter(|(_, l)| !(l.attached && l.flags & (answer_flags::READY | answer_flags::STANDBY) != 0))
+                .filter(|(_, l)| {
+                    !(l.attached && l.flags & (answer_flags::READY | answer_flags::STANDBY) != 0)
+                })
                 .map(|(r, _)| r.id.as_str())
                 .collect();
             return Err(PortError::Io {
                 what: "start".into(),
-                reason: format!("no ready controller within {:?} for: {}", cfg.start_timeout, missing.join(", ")),
+                reason: format!(
+                    "no ready controller within {:?} for: {}",
+                    cfg.start_timeout,
+                    missing.join(", ")
+                ),
             });
         }
     }
@@ -279,7 +374,9 @@ pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result
         }
         // The run is over once a controller says so and every other has too, or is gone.
         if links.iter().any(|l| l.flags & answer_flags::DONE != 0)
-            && links.iter().all(|l| l.flags & answer_flags::DONE != 0 || l.dead || !l.attached)
+            && links
+                .iter()
+                .all(|l| l.flags & answer_flags::DONE != 0 || l.dead || !l.attached)
         {
             stopped = "every controller finished".into();
             break;
@@ -288,23 +385,30 @@ pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result
         let t0 = Instant::now();
         let frames = world.sense();
         let t1 = Instant::now();
-        for l in links.iter_mut() {
-            l.pending = None;
+        if !realtime {
+            for l in links.iter_mut() {
+                l.pending = None;
+            }
         }
         for (n, f) in nodes.iter().zip(&frames) {
             n.publish(f)?;
         }
         match cfg.clock {
-            Clock::Lockstep => {
+            Clock::Lockstep | Clock::Paced { .. } => {
                 let deadline = Instant::now() + cfg.answer_timeout;
                 loop {
                     poll(&mut links, tick)?;
                     reap(&mut links, world, false, &mut reap_at)?;
-                    let waiting: Vec<&Link> = links.iter().filter(|l| l.attached && !l.dead && !l.lagging).collect();
+                    let waiting: Vec<&Link> = links
+                        .iter()
+                        .filter(|l| l.attached && !l.dead && !l.lagging)
+                        .collect();
                     let all_answered = waiting.iter().all(|l| l.answered == Some(tick));
                     let max_seq = waiting.iter().map(|l| l.seq).max().unwrap_or(0);
                     let agreed = waiting.iter().all(|l| l.seq == max_seq);
-                    let awaiting = waiting.iter().any(|l| l.flags & answer_flags::AWAITING != 0);
+                    let awaiting = waiting
+                        .iter()
+                        .any(|l| l.flags & answer_flags::AWAITING != 0);
                     if all_answered && agreed && !awaiting {
                         break;
                     }
@@ -320,11 +424,17 @@ pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result
                     if stop.load(Ordering::Relaxed) {
                         break;
                     }
-                    wait(Duration::from_millis(5).min(deadline.saturating_duration_since(Instant::now())))?;
+                    wait(
+                        Duration::from_millis(5)
+                            .min(deadline.saturating_duration_since(Instant::now())),
+                    )?;
                 }
             }
             Clock::Realtime { rtf } => {
-                let due = started + Duration::from_secs_f64((tick - first_tick + 1) as f64 * DT_S as f64 / rtf.max(1e-3));
+                let due = started
+                    + Duration::from_secs_f64(
+                        (tick - first_tick + 1) as f64 * DT_S as f64 / rtf.max(1e-3),
+                    );
                 loop {
                     poll(&mut links, tick)?;
                     reap(&mut links, world, false, &mut reap_at)?;
@@ -334,6 +444,17 @@ pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result
                     }
                     wait((due - now).min(Duration::from_millis(5)))?;
                 }
+            }
+        }
+        if let Clock::Paced { rtf } = cfg.clock {
+            let due = started
+                + Duration::from_secs_f64(
+                    (tick - first_tick + 1) as f64 * DT_S as f64 / rtf.max(1e-3),
+                );
+            let now = Instant::now();
+            if now < due {
+                // Nothing to wait for but the clock; keep draining notifications.
+                wait(due - now)?;
             }
         }
         let t2 = Instant::now();
@@ -374,7 +495,12 @@ pub fn run(world: &mut World, cfg: &RunConfig, stop: &Arc<AtomicBool>) -> Result
                     h.to_tick = Some(end);
                 }
             }
-            RobotReport { id: r.id.clone(), rejected_commands: r.rejected, missed_ticks: l.missed, holds: l.holds.clone() }
+            RobotReport {
+                id: r.id.clone(),
+                rejected_commands: r.rejected,
+                missed_ticks: l.missed,
+                holds: l.holds.clone(),
+            }
         })
         .collect();
     drop(guards);

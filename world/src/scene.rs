@@ -25,8 +25,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use manyhands_shared::catalog::Catalog;
 use manyhands_shared::PaperTask;
+use manyhands_shared::catalog::Catalog;
 
 /// Which object.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -144,8 +144,10 @@ pub enum SceneError {
 impl Scene {
     /// Parses and validates a scene against the catalog; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str, catalog: &Catalog) -> Result<Scene, SceneError> {
-        let s: Scene = toml::from_str(text)
-            .map_err(|e| SceneError::Parse { path: origin.into(), message: e.to_string().trim_end().to_string() })?;
+        let s: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
+            path: origin.into(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
         s.validate(origin, catalog)?;
         Ok(s)
     }
@@ -153,8 +155,10 @@ impl Scene {
     /// Reads a scene file.
     pub fn load(path: &Path, catalog: &Catalog) -> Result<Scene, SceneError> {
         let origin = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| SceneError::Io { path: origin.clone(), reason: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+            path: origin.clone(),
+            reason: e.to_string(),
+        })?;
         Scene::parse(&text, &origin, catalog)
     }
 
@@ -165,48 +169,98 @@ impl Scene {
 
     /// Checks ranges and that every robot's type is in the catalog.
     pub fn validate(&self, origin: &str, catalog: &Catalog) -> Result<(), SceneError> {
-        let bad = |field: String, reason: String| SceneError::Invalid { path: origin.into(), field, reason };
+        let bad = |field: String, reason: String| SceneError::Invalid {
+            path: origin.into(),
+            field,
+            reason,
+        };
         if !(self.floor_friction.is_finite() && (0.0..=2.0).contains(&self.floor_friction)) {
-            return Err(bad("floor_friction".into(), format!("must be within 0..=2, got {}", self.floor_friction)));
+            return Err(bad(
+                "floor_friction".into(),
+                format!("must be within 0..=2, got {}", self.floor_friction),
+            ));
         }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() < 100.0);
         if let Some(t) = &self.table
-            && (!finite(&t.center_m) || !finite(&t.half_extents_m) || t.half_extents_m.iter().any(|h| *h <= 0.0) || !(0.05..=1.5).contains(&t.height_m))
+            && (!finite(&t.center_m)
+                || !finite(&t.half_extents_m)
+                || t.half_extents_m.iter().any(|h| *h <= 0.0)
+                || !(0.05..=1.5).contains(&t.height_m))
         {
-            return Err(bad("table".into(), "center, positive half extents and a height within 0.05..=1.5 m".into()));
+            return Err(bad(
+                "table".into(),
+                "center, positive half extents and a height within 0.05..=1.5 m".into(),
+            ));
         }
         for (i, o) in self.object.iter().enumerate() {
             if !finite(&o.center_m) || !o.yaw_deg.is_finite() {
-                return Err(bad(format!("object[{i}]"), "center_m and yaw_deg must be finite, within 100 m".into()));
+                return Err(bad(
+                    format!("object[{i}]"),
+                    "center_m and yaw_deg must be finite, within 100 m".into(),
+                ));
             }
             if o.on_table && self.table.is_none() {
-                return Err(bad(format!("object[{i}].on_table"), "the scene has no table".into()));
+                return Err(bad(
+                    format!("object[{i}].on_table"),
+                    "the scene has no table".into(),
+                ));
             }
             if let Some(m) = o.mass_kg
                 && !(m.is_finite() && m > 0.0 && m < 100.0)
             {
-                return Err(bad(format!("object[{i}].mass_kg"), format!("must be within 0..100 kg, got {m}")));
+                return Err(bad(
+                    format!("object[{i}].mass_kg"),
+                    format!("must be within 0..100 kg, got {m}"),
+                ));
             }
         }
         let mut ids = std::collections::BTreeSet::new();
         for (i, r) in self.robot.iter().enumerate() {
             let Some(t) = catalog.get(&r.robot_type) else {
                 let known: Vec<&str> = catalog.robot_type.iter().map(|t| t.name.as_str()).collect();
-                return Err(bad(format!("robot[{i}].type"), format!("{:?} is not in the catalog (types: {})", r.robot_type, known.join(", "))));
+                return Err(bad(
+                    format!("robot[{i}].type"),
+                    format!(
+                        "{:?} is not in the catalog (types: {})",
+                        r.robot_type,
+                        known.join(", ")
+                    ),
+                ));
             };
             if !ids.insert(r.id.clone()) {
-                return Err(bad(format!("robot[{i}].id"), format!("{:?} appears twice", r.id)));
+                return Err(bad(
+                    format!("robot[{i}].id"),
+                    format!("{:?} appears twice", r.id),
+                ));
             }
-            if r.id.is_empty() || !r.id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-                return Err(bad(format!("robot[{i}].id"), "letters, digits, '-' and '_' only".into()));
+            if r.id.is_empty()
+                || !r
+                    .id
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            {
+                return Err(bad(
+                    format!("robot[{i}].id"),
+                    "letters, digits, '-' and '_' only".into(),
+                ));
             }
             if !finite(&r.pose_m) || !r.yaw_deg.is_finite() {
-                return Err(bad(format!("robot[{i}].pose_m"), "must be finite, within 100 m".into()));
+                return Err(bad(
+                    format!("robot[{i}].pose_m"),
+                    "must be finite, within 100 m".into(),
+                ));
             }
-            if !(r.grasp_height_m.is_finite() && r.grasp_height_m >= 0.0 && r.grasp_height_m <= t.lift_travel_m().max(0.0) + 1e-9) {
+            if !(r.grasp_height_m.is_finite()
+                && r.grasp_height_m >= 0.0
+                && r.grasp_height_m <= t.lift_travel_m().max(0.0) + 1e-9)
+            {
                 return Err(bad(
                     format!("robot[{i}].grasp_height_m"),
-                    format!("must be within the lift's travel 0..={} m, got {}", t.lift_travel_m(), r.grasp_height_m),
+                    format!(
+                        "must be within the lift's travel 0..={} m, got {}",
+                        t.lift_travel_m(),
+                        r.grasp_height_m
+                    ),
                 ));
             }
         }

@@ -66,36 +66,68 @@ pub struct World {
 
 impl std::fmt::Debug for World {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("World").field("tick", &self.tick).field("robots", &self.robots.len()).finish_non_exhaustive()
+        f.debug_struct("World")
+            .field("tick", &self.tick)
+            .field("robots", &self.robots.len())
+            .finish_non_exhaustive()
     }
 }
 
 impl World {
     /// Builds the scene. Robot types come from `catalog`; `seed` seeds sensor noise.
-    pub fn new(scene: Scene, catalog: &Catalog, seed: u64, noise_scale: f32) -> Result<World, SceneError> {
+    pub fn new(
+        scene: Scene,
+        catalog: &Catalog,
+        seed: u64,
+        noise_scale: f32,
+    ) -> Result<World, SceneError> {
         scene.validate("scene", catalog)?;
         let mut physics = Physics::new(DT_S);
         let floor = ColliderBuilder::cuboid(20.0, 20.0, 0.05)
             .translation(Vector::new(0.0, 0.0, -0.05))
             .friction(scene.floor_friction as f32)
             .friction_combine_rule(CoefficientCombineRule::Min)
-            .collision_groups(InteractionGroups::new(groups::FLOOR, groups::OBJECT, InteractionTestMode::And))
+            .collision_groups(InteractionGroups::new(
+                groups::FLOOR,
+                groups::OBJECT,
+                InteractionTestMode::And,
+            ))
             .build();
         physics.colliders.insert(floor);
         let mut table = None;
         if let Some(t) = &scene.table {
-            let top = ColliderBuilder::cuboid(t.half_extents_m[0] as f32, t.half_extents_m[1] as f32, 0.015)
-                .translation(Vector::new(t.center_m[0] as f32, t.center_m[1] as f32, t.height_m as f32 - 0.015))
-                .friction(0.6)
-                .collision_groups(InteractionGroups::new(groups::FIXED, groups::OBJECT | groups::ROBOT | groups::SENSOR, InteractionTestMode::And))
-                .build();
+            let top = ColliderBuilder::cuboid(
+                t.half_extents_m[0] as f32,
+                t.half_extents_m[1] as f32,
+                0.015,
+            )
+            .translation(Vector::new(
+                t.center_m[0] as f32,
+                t.center_m[1] as f32,
+                t.height_m as f32 - 0.015,
+            ))
+            .friction(0.6)
+            .collision_groups(InteractionGroups::new(
+                groups::FIXED,
+                groups::OBJECT | groups::ROBOT | groups::SENSOR,
+                InteractionTestMode::And,
+            ))
+            .build();
             table = Some(physics.colliders.insert(top));
         }
         let objects: Vec<Object> = scene
             .object
             .iter()
             .map(|o| {
-                let support = if o.on_table { scene.table.as_ref().map(|t| t.height_m as f32).unwrap_or(0.0) } else { 0.0 };
+                let support = if o.on_table {
+                    scene
+                        .table
+                        .as_ref()
+                        .map(|t| t.height_m as f32)
+                        .unwrap_or(0.0)
+                } else {
+                    0.0
+                };
                 objects::build(&mut physics, o, support)
             })
             .collect();
@@ -105,7 +137,12 @@ impl World {
             .enumerate()
             .map(|(i, r)| {
                 let spec = catalog.get(&r.robot_type).expect("validated above");
-                Robot::build(&mut physics, r, spec, seed.wrapping_mul(1_000_003).wrapping_add(i as u64))
+                Robot::build(
+                    &mut physics,
+                    r,
+                    spec,
+                    seed.wrapping_mul(1_000_003).wrapping_add(i as u64),
+                )
             })
             .collect();
         // Let contacts settle before the first tick anyone sees.
@@ -147,7 +184,10 @@ impl World {
         let (tick, t) = (self.tick, self.time_ns());
         let noise = self.noise_scale;
         let p = &self.physics;
-        self.robots.iter_mut().map(|r| r.sense(p, tick, t, DT_S, noise)).collect()
+        self.robots
+            .iter_mut()
+            .map(|r| r.sense(p, tick, t, DT_S, noise))
+            .collect()
     }
 
     /// Gives robot `i` its commands for the coming step (`None`: nothing new).
@@ -176,11 +216,26 @@ impl World {
         let tick = self.tick;
         for (i, r) in self.robots.iter_mut().enumerate() {
             r.actuate(&mut self.physics, DT_S);
-            jaws_before_step(&mut self.physics, r, &self.objects, DT_S, tick, &mut self.slipped[i], &mut self.grip_events);
+            jaws_before_step(
+                &mut self.physics,
+                r,
+                &self.objects,
+                DT_S,
+                tick,
+                &mut self.slipped[i],
+                &mut self.grip_events,
+            );
         }
         self.physics.step();
         for (i, r) in self.robots.iter_mut().enumerate() {
-            grip_after_step(&mut self.physics, r, &self.objects, tick, &mut self.slipped[i], &mut self.grip_events);
+            grip_after_step(
+                &mut self.physics,
+                r,
+                &self.objects,
+                tick,
+                &mut self.slipped[i],
+                &mut self.grip_events,
+            );
         }
         self.detect_collisions();
         if let Some(o) = self.objects.first() {
@@ -192,8 +247,16 @@ impl World {
 
     fn detect_collisions(&mut self) {
         for (i, r) in self.robots.iter().enumerate() {
-            for pair in self.physics.narrow_phase.contact_pairs_with(r.base_collider) {
-                let other = if pair.collider1 == r.base_collider { pair.collider2 } else { pair.collider1 };
+            for pair in self
+                .physics
+                .narrow_phase
+                .contact_pairs_with(r.base_collider)
+            {
+                let other = if pair.collider1 == r.base_collider {
+                    pair.collider2
+                } else {
+                    pair.collider1
+                };
                 let with = if Some(other) == self.table {
                     "the table".to_string()
                 } else if let Some(j) = self.robots.iter().position(|x| x.base_collider == other) {
@@ -204,9 +267,20 @@ impl World {
                 } else {
                     continue;
                 };
-                let penetrating = pair.find_deepest_contact().is_some_and(|(_, c)| c.dist <= 0.0);
-                if penetrating && !self.collisions.iter().any(|c| c.robot == r.id && c.with == with) {
-                    self.collisions.push(Collision { tick: self.tick, robot: r.id.clone(), with });
+                let penetrating = pair
+                    .find_deepest_contact()
+                    .is_some_and(|(_, c)| c.dist <= 0.0);
+                if penetrating
+                    && !self
+                        .collisions
+                        .iter()
+                        .any(|c| c.robot == r.id && c.with == with)
+                {
+                    self.collisions.push(Collision {
+                        tick: self.tick,
+                        robot: r.id.clone(),
+                        with,
+                    });
                 }
             }
         }
@@ -219,7 +293,16 @@ impl World {
             .iter()
             .map(|r| {
                 let (_, lift) = r.carriage_offset(p);
-                [r.x_m, r.y_m, r.yaw_rad, lift, r.jaws.opening_m, r.jaws.force_n, f32::from(u8::from(r.hold != hold_reason::NONE)), r.lift_target_m]
+                [
+                    r.x_m,
+                    r.y_m,
+                    r.yaw_rad,
+                    lift,
+                    r.jaws.opening_m,
+                    r.jaws.force_n,
+                    f32::from(u8::from(r.hold != hold_reason::NONE)),
+                    r.lift_target_m,
+                ]
             })
             .collect();
         let commands: Vec<[f32; 6]> = self
@@ -227,7 +310,14 @@ impl World {
             .iter()
             .zip(&self.last_commands)
             .map(|(r, c)| {
-                [r.commands.v_mps, r.commands.w_radps, c.lift.mode as f32, c.lift.value, r.jaws.mode as f32, r.jaws.target]
+                [
+                    r.commands.v_mps,
+                    r.commands.w_radps,
+                    c.lift.mode as f32,
+                    c.lift.value,
+                    r.jaws.mode as f32,
+                    r.jaws.target,
+                ]
             })
             .collect();
         let mut bodies = Vec::new();
@@ -241,7 +331,15 @@ impl World {
         // Every body, robots included, into the digest: bit for bit.
         for (_, b) in p.bodies.iter() {
             let pose = b.position();
-            for v in [pose.translation.x, pose.translation.y, pose.translation.z, pose.rotation.x, pose.rotation.y, pose.rotation.z, pose.rotation.w] {
+            for v in [
+                pose.translation.x,
+                pose.translation.y,
+                pose.translation.z,
+                pose.rotation.x,
+                pose.rotation.y,
+                pose.rotation.z,
+                pose.rotation.w,
+            ] {
                 self.digest.update(&v.to_bits().to_le_bytes());
             }
         }
@@ -263,7 +361,9 @@ impl World {
     /// Whether an object was dropped: a grip slipped while its object was clear of
     /// its support by more than 2 cm.
     pub fn dropped(&self) -> bool {
-        self.grip_events.iter().any(|e| matches!(e.kind, GripEventKind::Slipped { clearance_m, .. } if clearance_m > 0.02))
+        self.grip_events.iter().any(
+            |e| matches!(e.kind, GripEventKind::Slipped { clearance_m, .. } if clearance_m > 0.02),
+        )
     }
 
     /// Index of robot `id`.

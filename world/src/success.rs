@@ -62,6 +62,8 @@ pub struct Success {
     pub last: Measures,
     /// Measures when achieved.
     pub at_achievement: Option<Measures>,
+    /// Whether the predicate holds at the last update.
+    pub holds_at_end: bool,
     /// Largest tilt seen, degrees.
     pub max_tilt_deg: f32,
     /// Largest clearance seen, metres.
@@ -81,6 +83,7 @@ impl Success {
             achieved_at_tick: None,
             last: Measures::default(),
             at_achievement: None,
+            holds_at_end: false,
             max_tilt_deg: 0.0,
             max_clearance_m: 0.0,
             max_hinge_deg: 0.0,
@@ -94,7 +97,8 @@ impl Success {
         Measures {
             tilt_deg: o.tilt_deg(p),
             speed_mps: p.bodies[o.bodies[0]].linvel().length(),
-            pivot_shift_m: Vector::new(pivot.x - self.pivot0.x, pivot.y - self.pivot0.y, 0.0).length(),
+            pivot_shift_m: Vector::new(pivot.x - self.pivot0.x, pivot.y - self.pivot0.y, 0.0)
+                .length(),
             clearance_m: o.lowest_z(p) - o.support_z_m,
             hinge_deg: o.hinge_deg(p).unwrap_or(0.0),
         }
@@ -103,7 +107,9 @@ impl Success {
     fn holds(&self, m: &Measures) -> bool {
         match self.task {
             PaperTask::Task1 => m.tilt_deg >= 75.0 && m.speed_mps < 0.05,
-            PaperTask::Task2 => m.tilt_deg >= 75.0 && m.pivot_shift_m <= PIVOT_SLIDE_M && m.speed_mps < 0.05,
+            PaperTask::Task2 => {
+                m.tilt_deg >= 75.0 && m.pivot_shift_m <= PIVOT_SLIDE_M && m.speed_mps < 0.05
+            }
             PaperTask::Task3 => m.clearance_m >= 0.02 && m.tilt_deg <= 15.0,
             PaperTask::Task4 => m.hinge_deg >= 30.0,
         }
@@ -116,7 +122,8 @@ impl Success {
         self.max_clearance_m = self.max_clearance_m.max(m.clearance_m);
         self.max_hinge_deg = self.max_hinge_deg.max(m.hinge_deg);
         self.last = m;
-        if self.holds(&m) {
+        self.holds_at_end = self.holds(&m);
+        if self.holds_at_end {
             let since = *self.since.get_or_insert(tick);
             if self.achieved_at_tick.is_none() && tick + 1 - since >= HOLD_TICKS {
                 self.achieved_at_tick = Some(tick);
@@ -127,9 +134,11 @@ impl Success {
         }
     }
 
-    /// Whether the task succeeded.
+    /// Whether the task succeeded: the predicate was reached, held for
+    /// [`HOLD_TICKS`], and still holds at the end of the run (a scale lifted and then
+    /// dropped is a failure).
     pub fn succeeded(&self) -> bool {
-        self.achieved_at_tick.is_some()
+        self.achieved_at_tick.is_some() && self.holds_at_end
     }
 }
 

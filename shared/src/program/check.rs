@@ -36,9 +36,14 @@ pub enum Method {
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Method::Exhaustive { markings } => write!(f, "all {markings} reachable markings explored"),
+            Method::Exhaustive { markings } => {
+                write!(f, "all {markings} reachable markings explored")
+            }
             Method::Persistent { firings } => {
-                write!(f, "conflict-free net: one maximal firing sequence of {firings} transitions checked")
+                write!(
+                    f,
+                    "conflict-free net: one maximal firing sequence of {firings} transitions checked"
+                )
             }
         }
     }
@@ -63,7 +68,9 @@ pub enum NetError {
         place: String,
     },
     /// Too large to explore and not conflict-free.
-    #[error("the net has more than {EXHAUSTIVE_LIMIT} reachable markings and competing transitions; it cannot be verified")]
+    #[error(
+        "the net has more than {EXHAUSTIVE_LIMIT} reachable markings and competing transitions; it cannot be verified"
+    )]
     TooLarge,
 }
 
@@ -72,17 +79,27 @@ pub enum NetError {
 fn explain_deadlock(net: &CoordinationNet, m: &Marking) -> String {
     let mut waits = Vec::new();
     for t in &net.transitions {
-        let TransitionKind::Start { .. } = t.kind else { continue };
+        let TransitionKind::Start { .. } = t.kind else {
+            continue;
+        };
         let have: Vec<u32> = t.pre.iter().copied().filter(|&p| m.has(p)).collect();
         if have.is_empty() || have.len() == t.pre.len() {
             continue;
         }
-        let missing: Vec<&str> =
-            t.pre.iter().filter(|&&p| !m.has(p)).map(|&p| net.places[p as usize].name.as_str()).collect();
+        let missing: Vec<&str> = t
+            .pre
+            .iter()
+            .filter(|&&p| !m.has(p))
+            .map(|&p| net.places[p as usize].name.as_str())
+            .collect();
         waits.push(format!("{} waits for {}", t.name, missing.join(" and ")));
     }
     if waits.is_empty() {
-        let marked: Vec<&str> = m.places().iter().map(|&p| net.places[p as usize].name.as_str()).collect();
+        let marked: Vec<&str> = m
+            .places()
+            .iter()
+            .map(|&p| net.places[p as usize].name.as_str())
+            .collect();
         return format!("nothing can fire with {} marked", marked.join(", "));
     }
     format!("these states wait on each other: {}", waits.join("; "))
@@ -92,13 +109,18 @@ fn explain_deadlock(net: &CoordinationNet, m: &Marking) -> String {
 pub fn check(net: &CoordinationNet) -> Result<Method, NetError> {
     match exhaustive(net)? {
         Some(markings) => Ok(Method::Exhaustive { markings }),
-        None if net.conflict_free() => persistent(net).map(|firings| Method::Persistent { firings }),
+        None if net.conflict_free() => {
+            persistent(net).map(|firings| Method::Persistent { firings })
+        }
         None => Err(NetError::TooLarge),
     }
 }
 
 fn unsafe_error(net: &CoordinationNet, t: usize, p: u32) -> NetError {
-    NetError::Unsafe { transition: net.transitions[t].name.clone(), place: net.places[p as usize].name.clone() }
+    NetError::Unsafe {
+        transition: net.transitions[t].name.clone(),
+        place: net.places[p as usize].name.clone(),
+    }
 }
 
 /// Breadth-first exploration; `None` when the limit was hit.
@@ -111,7 +133,7 @@ pub fn exhaustive(net: &CoordinationNet) -> Result<Option<usize>, NetError> {
     queue.push_back(start);
     while let Some(m) = queue.pop_front() {
         let mut any = false;
-        for t in 0..net.transitions.len() {
+        for (t, fired_t) in fired.iter_mut().enumerate() {
             if let Some(p) = net.contact(&m, t) {
                 return Err(unsafe_error(net, t, p));
             }
@@ -119,7 +141,7 @@ pub fn exhaustive(net: &CoordinationNet) -> Result<Option<usize>, NetError> {
                 continue;
             }
             any = true;
-            fired[t] = true;
+            *fired_t = true;
             let mut next = m.clone();
             net.fire(&mut next, t);
             if seen.insert(next.clone()) {
@@ -162,7 +184,9 @@ pub fn persistent(net: &CoordinationNet) -> Result<usize, NetError> {
         fired[t] = true;
         count += 1;
         if count > bound {
-            return Err(NetError::Deadlock("the net fires without end (a cycle that never reaches the final marking)".into()));
+            return Err(NetError::Deadlock(
+                "the net fires without end (a cycle that never reaches the final marking)".into(),
+            ));
         }
     }
     if !net.is_final(&m) {
@@ -214,7 +238,10 @@ mod tests {
     struct Lcg(u64);
     impl Lcg {
         fn next(&mut self, n: u64) -> u64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (self.0 >> 33) % n
         }
     }
@@ -240,11 +267,16 @@ mod tests {
                         continue;
                     }
                     for i in 0..lens[a] {
-                        if times[a][i] + 1 <= times[b][j] && rng.next(4) == 0 {
-                            syncs.push(Sync::AfterFinish { before: (a as u16, i as u16), after: (b as u16, j as u16) });
+                        if times[a][i] < times[b][j] && rng.next(4) == 0 {
+                            syncs.push(Sync::AfterFinish {
+                                before: (a as u16, i as u16),
+                                after: (b as u16, j as u16),
+                            });
                         }
                         if times[a][i] == times[b][j] && a < b && rng.next(3) == 0 {
-                            syncs.push(Sync::Together { states: vec![(a as u16, i as u16), (b as u16, j as u16)] });
+                            syncs.push(Sync::Together {
+                                states: vec![(a as u16, i as u16), (b as u16, j as u16)],
+                            });
                         }
                     }
                 }
@@ -257,18 +289,32 @@ mod tests {
     fn exhaustive_and_persistent_checks_agree_on_random_nets() {
         let mut rng = Lcg(7);
         for _ in 0..300 {
-            let lens: Vec<usize> = (0..2 + rng.next(3)).map(|_| 1 + rng.next(4) as usize).collect();
+            let lens: Vec<usize> = (0..2 + rng.next(3))
+                .map(|_| 1 + rng.next(4) as usize)
+                .collect();
             let mut syncs = random_syncs(&mut rng, &lens);
             // One in four: add a wait that points backwards in time, often a cycle.
             if rng.next(4) == 0 && lens.len() >= 2 {
-                syncs.push(Sync::AfterFinish { before: (1, (lens[1] - 1) as u16), after: (0, 0) });
-                syncs.push(Sync::AfterFinish { before: (0, (lens[0] - 1) as u16), after: (1, 0) });
+                syncs.push(Sync::AfterFinish {
+                    before: (1, (lens[1] - 1) as u16),
+                    after: (0, 0),
+                });
+                syncs.push(Sync::AfterFinish {
+                    before: (0, (lens[0] - 1) as u16),
+                    after: (1, 0),
+                });
             }
-            let Ok(net) = build_net(&machines(&lens), &syncs) else { continue };
+            let Ok(net) = build_net(&machines(&lens), &syncs) else {
+                continue;
+            };
             assert!(net.conflict_free(), "compiled nets are conflict-free");
             let full = exhaustive(&net).map(|m| m.is_some());
             let quick = persistent(&net).map(|_| true);
-            assert_eq!(full.is_ok(), quick.is_ok(), "disagree on {syncs:?}: {full:?} vs {quick:?}");
+            assert_eq!(
+                full.is_ok(),
+                quick.is_ok(),
+                "disagree on {syncs:?}: {full:?} vs {quick:?}"
+            );
         }
     }
 
@@ -276,19 +322,34 @@ mod tests {
     fn a_cycle_is_a_deadlock_naming_both_waits() {
         let m = machines(&[2, 2]);
         let syncs = vec![
-            Sync::AfterFinish { before: (1, 1), after: (0, 1) },
-            Sync::AfterFinish { before: (0, 1), after: (1, 1) },
+            Sync::AfterFinish {
+                before: (1, 1),
+                after: (0, 1),
+            },
+            Sync::AfterFinish {
+                before: (0, 1),
+                after: (1, 1),
+            },
         ];
         let net = build_net(&m, &syncs).expect("builds");
         let e = check(&net).unwrap_err().to_string();
-        assert!(e.contains("robot-0 \"s1\"") && e.contains("robot-1 \"s1\"") && e.contains("waits for"), "{e}");
+        assert!(
+            e.contains("robot-0 \"s1\"") && e.contains("robot-1 \"s1\"") && e.contains("waits for"),
+            "{e}"
+        );
         assert!(persistent(&net).is_err());
     }
 
     #[test]
     fn joint_start_fires_only_when_both_are_ready() {
         let m = machines(&[2, 1]);
-        let net = build_net(&m, &[Sync::Together { states: vec![(0, 1), (1, 0)] }]).expect("builds");
+        let net = build_net(
+            &m,
+            &[Sync::Together {
+                states: vec![(0, 1), (1, 0)],
+            }],
+        )
+        .expect("builds");
         let mut mk = net.initial_marking();
         let start = net.start_of(1, 0).expect("joint start");
         assert!(!net.enabled(&mk, start), "robot-0 has not finished s0 yet");

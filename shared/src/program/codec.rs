@@ -27,8 +27,23 @@ pub const FORMAT_VERSION: u16 = 1;
 const HEADER_LEN: usize = 8 + 2 + 2 + 4 + 32;
 
 /// A program's content hash (BLAKE3 of its encoded payload).
-#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, bincode::Encode, bincode::Decode)]
 pub struct ProgramHash(pub [u8; 32]);
+
+/// In JSON and TOML a hash is its hex string.
+impl Serialize for ProgramHash {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.to_hex())
+    }
+}
+
+impl<'de> Deserialize<'de> for ProgramHash {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<ProgramHash, D::Error> {
+        let text = String::deserialize(d)?;
+        ProgramHash::from_hex(&text)
+            .ok_or_else(|| serde::de::Error::custom(format!("{text:?} is not a 64-digit hex hash")))
+    }
+}
 
 impl ProgramHash {
     /// Lowercase hex.
@@ -98,6 +113,9 @@ pub enum CodecError {
     /// The payload does not decode.
     #[error("fleet program payload does not decode: {0}")]
     Payload(String),
+    /// The payload decodes but the program fails verification.
+    #[error("fleet program fails verification: {0}")]
+    Invalid(String),
 }
 
 /// Encodes a program; identical programs give identical bytes.
@@ -120,27 +138,43 @@ pub fn decode_program(bytes: &[u8]) -> Result<(FleetProgram, ProgramHash), Codec
         return Err(CodecError::BadMagic);
     }
     if bytes.len() < HEADER_LEN {
-        return Err(CodecError::Truncated { have: bytes.len(), want: HEADER_LEN });
+        return Err(CodecError::Truncated {
+            have: bytes.len(),
+            want: HEADER_LEN,
+        });
     }
     let version = u16::from_le_bytes([bytes[8], bytes[9]]);
     if version != FORMAT_VERSION {
-        return Err(CodecError::Version { found: version, expected: FORMAT_VERSION });
+        return Err(CodecError::Version {
+            found: version,
+            expected: FORMAT_VERSION,
+        });
     }
     let len = u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]) as usize;
     let want = HEADER_LEN + len;
     if bytes.len() < want {
-        return Err(CodecError::Truncated { have: bytes.len(), want });
+        return Err(CodecError::Truncated {
+            have: bytes.len(),
+            want,
+        });
     }
     if bytes.len() > want {
-        return Err(CodecError::Payload(format!("{} bytes after the payload", bytes.len() - want)));
+        return Err(CodecError::Payload(format!(
+            "{} bytes after the payload",
+            bytes.len() - want
+        )));
     }
     let mut header_hash = [0u8; 32];
     header_hash.copy_from_slice(&bytes[16..48]);
     let payload = &bytes[HEADER_LEN..];
     let actual = ProgramHash(*blake3::hash(payload).as_bytes());
     if actual.0 != header_hash {
-        return Err(CodecError::HashMismatch { header: ProgramHash(header_hash).to_hex(), actual: actual.to_hex() });
+        return Err(CodecError::HashMismatch {
+            header: ProgramHash(header_hash).to_hex(),
+            actual: actual.to_hex(),
+        });
     }
     let program = from_bytes(payload).map_err(|e| CodecError::Payload(e.0))?;
+    super::verify(&program).map_err(CodecError::Invalid)?;
     Ok((program, actual))
 }

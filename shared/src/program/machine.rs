@@ -80,7 +80,9 @@ impl Action {
 }
 
 /// A lift height a program can name.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode,
+)]
 #[serde(tag = "to", rename_all = "snake_case")]
 pub enum LiftTarget {
     /// An absolute height above the lift's lowest position, metres.
@@ -96,7 +98,18 @@ pub enum LiftTarget {
 }
 
 /// A robot sensor a stop event can watch (each is a basic node of the robot).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    Deserialize,
+    bincode::Encode,
+    bincode::Decode,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Sensor {
     /// Jaw force, newtons.
@@ -111,10 +124,24 @@ pub enum Sensor {
     Distance,
     /// Horizontal load on the tool along the robot's forward axis, newtons.
     Load,
+    /// Force the lift's motor exerts to hold the carriage and what it carries,
+    /// newtons (drops when the floor takes an object's weight).
+    LiftLoad,
 }
 
 /// Comparison of a stop event.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    Deserialize,
+    bincode::Encode,
+    bincode::Decode,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Cmp {
     /// At or above.
@@ -190,7 +217,9 @@ impl StopEvent {
     /// The sensors the event watches (none for contact, reached and timeout).
     pub fn sensors(&self) -> Vec<Sensor> {
         match self {
-            StopEvent::Value { sensor, .. } | StopEvent::Changed { sensor, .. } | StopEvent::Stalled { sensor, .. } => vec![*sensor],
+            StopEvent::Value { sensor, .. }
+            | StopEvent::Changed { sensor, .. }
+            | StopEvent::Stalled { sensor, .. } => vec![*sensor],
             StopEvent::ForceAbove { .. } | StopEvent::ForceBelow { .. } => vec![Sensor::JawForce],
             StopEvent::Distance { .. } => vec![Sensor::Distance],
             StopEvent::Contact | StopEvent::Reached | StopEvent::Timeout { .. } => Vec::new(),
@@ -246,7 +275,9 @@ pub struct RobotState {
 }
 
 /// How a state machine leaves a state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Exit {
     /// Every step's event fired.
@@ -256,7 +287,9 @@ pub enum Exit {
 }
 
 /// A transition of a robot's state machine.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode,
+)]
 pub struct MachineTransition {
     /// From this state index.
     pub from: u16,
@@ -284,10 +317,22 @@ impl StateMachine {
         let n = states.len() as u16;
         let mut transitions = Vec::new();
         for i in 0..n {
-            transitions.push(MachineTransition { from: i, on: Exit::Completed, to: (i + 1 < n).then_some(i + 1) });
-            transitions.push(MachineTransition { from: i, on: Exit::TimedOut, to: None });
+            transitions.push(MachineTransition {
+                from: i,
+                on: Exit::Completed,
+                to: (i + 1 < n).then_some(i + 1),
+            });
+            transitions.push(MachineTransition {
+                from: i,
+                on: Exit::TimedOut,
+                to: None,
+            });
         }
-        StateMachine { robot, states, transitions }
+        StateMachine {
+            robot,
+            states,
+            transitions,
+        }
     }
 
     /// Index of the state named `name`.

@@ -7,6 +7,7 @@ pub mod codec;
 pub mod machine;
 pub mod net;
 pub mod sync;
+pub mod verify;
 
 use serde::{Deserialize, Serialize};
 
@@ -15,9 +16,13 @@ use crate::hand::Hand;
 use crate::task::{BimanualClass, ManipulationStyle, Role};
 
 pub use codec::{CodecError, ProgramHash, decode_program, encode_program};
-pub use machine::{Action, Cmp, Exit, LiftTarget, MachineTransition, RobotState, Sensor, StateMachine, StateOrigin, Step, StopEvent};
+pub use machine::{
+    Action, Cmp, Exit, LiftTarget, MachineTransition, RobotState, Sensor, StateMachine,
+    StateOrigin, Step, StopEvent,
+};
 pub use net::{CoordinationNet, Marking, Place, PlaceKind, Transition, TransitionKind};
 pub use sync::{StateRef, Sync, SyncError, build_net};
+pub use verify::verify;
 
 /// What the program was compiled from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]

@@ -84,7 +84,9 @@ pub struct Transition {
 }
 
 /// The coordination net of a fleet program.
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize, bincode::Encode, bincode::Decode,
+)]
 pub struct CoordinationNet {
     /// The conditions.
     pub places: Vec<Place>,
@@ -95,7 +97,19 @@ pub struct CoordinationNet {
 }
 
 /// Which places hold a token (a condition/event net is safe: at most one per place).
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug,
+    Clone,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    bincode::Encode,
+    bincode::Decode,
+)]
 pub struct Marking(pub Vec<u64>);
 
 impl Marking {
@@ -139,8 +153,20 @@ impl CoordinationNet {
     }
 
     /// Adds a transition and returns its index.
-    pub fn add_transition(&mut self, name: String, kind: TransitionKind, pre: Vec<u32>, post: Vec<u32>) -> u32 {
-        self.transitions.push(Transition { name, kind, pre, post, delay_ms: 0 });
+    pub fn add_transition(
+        &mut self,
+        name: String,
+        kind: TransitionKind,
+        pre: Vec<u32>,
+        post: Vec<u32>,
+    ) -> u32 {
+        self.transitions.push(Transition {
+            name,
+            kind,
+            pre,
+            post,
+            delay_ms: 0,
+        });
         (self.transitions.len() - 1) as u32
     }
 
@@ -156,12 +182,15 @@ impl CoordinationNet {
     /// Whether transition `t` may fire in `m`.
     pub fn enabled(&self, m: &Marking, t: usize) -> bool {
         let tr = &self.transitions[t];
-        tr.pre.iter().all(|&p| m.has(p)) && tr.post.iter().all(|&p| !m.has(p) || tr.pre.contains(&p))
+        tr.pre.iter().all(|&p| m.has(p))
+            && tr.post.iter().all(|&p| !m.has(p) || tr.pre.contains(&p))
     }
 
     /// Every transition enabled in `m`.
     pub fn enabled_all(&self, m: &Marking) -> Vec<usize> {
-        (0..self.transitions.len()).filter(|&t| self.enabled(m, t)).collect()
+        (0..self.transitions.len())
+            .filter(|&t| self.enabled(m, t))
+            .collect()
     }
 
     /// Fires `t` in `m` (the caller checked it is enabled).
@@ -182,12 +211,18 @@ impl CoordinationNet {
         if !tr.pre.iter().all(|&p| m.has(p)) {
             return None;
         }
-        tr.post.iter().copied().find(|&p| m.has(p) && !tr.pre.contains(&p))
+        tr.post
+            .iter()
+            .copied()
+            .find(|&p| m.has(p) && !tr.pre.contains(&p))
     }
 
     /// The final marking: every robot done, nothing else.
     pub fn is_final(&self, m: &Marking) -> bool {
-        self.places.iter().enumerate().all(|(i, p)| m.has(i as u32) == matches!(p.kind, PlaceKind::Done { .. }))
+        self.places
+            .iter()
+            .enumerate()
+            .all(|(i, p)| m.has(i as u32) == matches!(p.kind, PlaceKind::Done { .. }))
     }
 
     /// The finish transition of `(robot, state)`.

@@ -58,18 +58,25 @@ pub enum SyncError {
 }
 
 fn label(machines: &[StateMachine], (r, s): StateRef) -> String {
-    format!("{} {:?}", machines[r as usize].robot, machines[r as usize].states[s as usize].name)
+    format!(
+        "{} {:?}",
+        machines[r as usize].robot, machines[r as usize].states[s as usize].name
+    )
 }
 
 /// Builds the coordination net of `machines` under `syncs`.
 pub fn build_net(machines: &[StateMachine], syncs: &[Sync]) -> Result<CoordinationNet, SyncError> {
     let exists = |(r, s): StateRef| {
-        machines.get(r as usize).is_some_and(|m| (s as usize) < m.states.len())
+        machines
+            .get(r as usize)
+            .is_some_and(|m| (s as usize) < m.states.len())
     };
     for sync in syncs {
         let refs: Vec<StateRef> = match sync {
             Sync::Together { states } => states.clone(),
-            Sync::AfterFinish { before, after } | Sync::AfterStart { before, after, .. } => vec![*before, *after],
+            Sync::AfterFinish { before, after } | Sync::AfterStart { before, after, .. } => {
+                vec![*before, *after]
+            }
         };
         if let Some(&(r, s)) = refs.iter().find(|x| !exists(**x)) {
             return Err(SyncError::NoSuchState(r, s));
@@ -77,10 +84,15 @@ pub fn build_net(machines: &[StateMachine], syncs: &[Sync]) -> Result<Coordinati
     }
 
     // Start groups: every state starts in exactly one start transition.
-    let mut group_of: Vec<Vec<usize>> = machines.iter().map(|m| vec![usize::MAX; m.states.len()]).collect();
+    let mut group_of: Vec<Vec<usize>> = machines
+        .iter()
+        .map(|m| vec![usize::MAX; m.states.len()])
+        .collect();
     let mut groups: Vec<Vec<StateRef>> = Vec::new();
     for sync in syncs {
-        let Sync::Together { states } = sync else { continue };
+        let Sync::Together { states } = sync else {
+            continue;
+        };
         // Merge with any group a member already belongs to.
         let mut members: Vec<StateRef> = Vec::new();
         for &(r, s) in states {
@@ -109,11 +121,11 @@ pub fn build_net(machines: &[StateMachine], syncs: &[Sync]) -> Result<Coordinati
             group_of[r as usize][s as usize] = g;
         }
     }
-    for (r, m) in machines.iter().enumerate() {
-        for s in 0..m.states.len() {
-            if group_of[r][s] == usize::MAX {
+    for (r, row) in group_of.iter_mut().enumerate() {
+        for (s, g) in row.iter_mut().enumerate() {
+            if *g == usize::MAX {
                 groups.push(vec![(r as u16, s as u16)]);
-                group_of[r][s] = groups.len() - 1;
+                *g = groups.len() - 1;
             }
         }
     }
@@ -126,12 +138,24 @@ pub fn build_net(machines: &[StateMachine], syncs: &[Sync]) -> Result<Coordinati
         let r16 = r as u16;
         let rs: Vec<u32> = (0..m.states.len())
             .map(|s| {
-                net.add_place(format!("{} ready for {:?}", m.robot, m.states[s].name), PlaceKind::Ready { robot: r16, state: s as u16 })
+                net.add_place(
+                    format!("{} ready for {:?}", m.robot, m.states[s].name),
+                    PlaceKind::Ready {
+                        robot: r16,
+                        state: s as u16,
+                    },
+                )
             })
             .collect();
         let acts: Vec<u32> = (0..m.states.len())
             .map(|s| {
-                net.add_place(format!("{} active in {:?}", m.robot, m.states[s].name), PlaceKind::Active { robot: r16, state: s as u16 })
+                net.add_place(
+                    format!("{} active in {:?}", m.robot, m.states[s].name),
+                    PlaceKind::Active {
+                        robot: r16,
+                        state: s as u16,
+                    },
+                )
             })
             .collect();
         let d = net.add_place(format!("{} done", m.robot), PlaceKind::Done { robot: r16 });
@@ -149,22 +173,46 @@ pub fn build_net(machines: &[StateMachine], syncs: &[Sync]) -> Result<Coordinati
         }
         let name = format!(
             "start {}",
-            members.iter().map(|&x| label(machines, x)).collect::<Vec<_>>().join(" + ")
+            members
+                .iter()
+                .map(|&x| label(machines, x))
+                .collect::<Vec<_>>()
+                .join(" + ")
         );
-        let pre = members.iter().map(|&(r, s)| ready[r as usize][s as usize]).collect();
-        let post = members.iter().map(|&(r, s)| active[r as usize][s as usize]).collect();
-        start_t[g] = net.add_transition(name, TransitionKind::Start { members: members.clone() }, pre, post);
+        let pre = members
+            .iter()
+            .map(|&(r, s)| ready[r as usize][s as usize])
+            .collect();
+        let post = members
+            .iter()
+            .map(|&(r, s)| active[r as usize][s as usize])
+            .collect();
+        start_t[g] = net.add_transition(
+            name,
+            TransitionKind::Start {
+                members: members.clone(),
+            },
+            pre,
+            post,
+        );
     }
     // Finish transitions.
     let mut finish_t: Vec<Vec<u32>> = Vec::new();
     for (r, m) in machines.iter().enumerate() {
         let mut row = Vec::new();
         for s in 0..m.states.len() {
-            let next = if s + 1 < m.states.len() { ready[r][s + 1] } else { done[r] };
+            let next = if s + 1 < m.states.len() {
+                ready[r][s + 1]
+            } else {
+                done[r]
+            };
             let name = format!("finish {}", label(machines, (r as u16, s as u16)));
             row.push(net.add_transition(
                 name,
-                TransitionKind::Finish { robot: r as u16, state: s as u16 },
+                TransitionKind::Finish {
+                    robot: r as u16,
+                    state: s as u16,
+                },
                 vec![active[r][s]],
                 vec![next],
             ));
@@ -178,13 +226,25 @@ pub fn build_net(machines: &[StateMachine], syncs: &[Sync]) -> Result<Coordinati
             Sync::AfterFinish { before, after } => (
                 finish_t[before.0 as usize][before.1 as usize],
                 start_t[group_of[after.0 as usize][after.1 as usize]],
-                format!("{} finished → {}", label(machines, *before), label(machines, *after)),
+                format!(
+                    "{} finished → {}",
+                    label(machines, *before),
+                    label(machines, *after)
+                ),
                 0,
             ),
-            Sync::AfterStart { before, after, delay_ms } => (
+            Sync::AfterStart {
+                before,
+                after,
+                delay_ms,
+            } => (
                 start_t[group_of[before.0 as usize][before.1 as usize]],
                 start_t[group_of[after.0 as usize][after.1 as usize]],
-                format!("{} started → {} (+{delay_ms} ms)", label(machines, *before), label(machines, *after)),
+                format!(
+                    "{} started → {} (+{delay_ms} ms)",
+                    label(machines, *before),
+                    label(machines, *after)
+                ),
                 *delay_ms,
             ),
         };

@@ -82,7 +82,18 @@ pub struct Report {
 }
 
 /// Messages an agent refused, by reason.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    bincode::Encode,
+    bincode::Decode,
+)]
 pub struct RefusedCounts {
     /// Bytes that are not a message of the protocol.
     pub garbage: u64,

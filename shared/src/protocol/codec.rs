@@ -67,7 +67,10 @@ pub fn decode<T: Decode<()>>(kind: Kind, bytes: &[u8]) -> Result<T, WireError> {
         return Err(WireError::NotOurs { len: bytes.len() });
     }
     if bytes[2] != kind as u8 {
-        return Err(WireError::WrongKind { expected: kind, found: bytes[2] });
+        return Err(WireError::WrongKind {
+            expected: kind,
+            found: bytes[2],
+        });
     }
     if bytes[3] != PROTOCOL_VERSION {
         return Err(WireError::Version { found: bytes[3] });
@@ -88,7 +91,12 @@ mod tests {
             epoch: 1,
             seq: 42,
             in_reply_to: Some(("lift-1".into(), 3)),
-            kind: DecisionKind::Authorize(vec![Authorization { robot: "lift-1".into(), slot: 0, state: 2, delay_ms: 0 }]),
+            kind: DecisionKind::Authorize(vec![Authorization {
+                robot: "lift-1".into(),
+                slot: 0,
+                state: 2,
+                delay_ms: 0,
+            }]),
         };
         let bytes = encode(Kind::Decision, &d);
         let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
@@ -104,13 +112,34 @@ mod tests {
 
     #[test]
     fn garbage_wrong_kind_and_version_are_refused() {
-        assert!(matches!(decode::<Decision>(Kind::Decision, b"hello"), Err(WireError::NotOurs { .. })));
-        let mut b = encode(Kind::Decision, &Decision { program: ProgramHash([0; 32]), epoch: 0, seq: 0, in_reply_to: None, kind: DecisionKind::Ack });
-        assert!(matches!(decode::<Decision>(Kind::Report, &b), Err(WireError::WrongKind { .. })));
+        assert!(matches!(
+            decode::<Decision>(Kind::Decision, b"hello"),
+            Err(WireError::NotOurs { .. })
+        ));
+        let mut b = encode(
+            Kind::Decision,
+            &Decision {
+                program: ProgramHash([0; 32]),
+                epoch: 0,
+                seq: 0,
+                in_reply_to: None,
+                kind: DecisionKind::Ack,
+            },
+        );
+        assert!(matches!(
+            decode::<Decision>(Kind::Report, &b),
+            Err(WireError::WrongKind { .. })
+        ));
         b[3] = 9;
-        assert!(matches!(decode::<Decision>(Kind::Decision, &b), Err(WireError::Version { found: 9 })));
+        assert!(matches!(
+            decode::<Decision>(Kind::Decision, &b),
+            Err(WireError::Version { found: 9 })
+        ));
         b[3] = PROTOCOL_VERSION;
         b.truncate(10);
-        assert!(matches!(decode::<Decision>(Kind::Decision, &b), Err(WireError::Body(_))));
+        assert!(matches!(
+            decode::<Decision>(Kind::Decision, &b),
+            Err(WireError::Body(_))
+        ));
     }
 }

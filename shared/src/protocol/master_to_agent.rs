@@ -19,7 +19,9 @@ pub struct Authorization {
 }
 
 /// Sensor values at the start of a step, for resuming a state after a restart.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, bincode::Encode, bincode::Decode,
+)]
 pub struct StepBaseline {
     /// Lift height, m.
     pub lift_m: f32,
@@ -33,6 +35,8 @@ pub struct StepBaseline {
     pub distance_m: f32,
     /// Forward load, N.
     pub load_n: f32,
+    /// Lift motor force, N.
+    pub lift_load_n: f32,
     /// Robot time, ns.
     pub time_ns: u64,
 }

@@ -7,10 +7,10 @@ pub mod rules;
 
 use serde::Serialize;
 
+use manyhands_shared::Hand;
 use manyhands_shared::catalog::Catalog;
 use manyhands_shared::task::{BimanualClass, ManipulationStyle, Role, n_to_kgf};
 use manyhands_shared::teaching::StatesFile;
-use manyhands_shared::Hand;
 
 use crate::classify::Classification;
 use crate::cooperation::{TogetherPair, shared_peak, together_pairs};
@@ -55,9 +55,15 @@ pub fn allocate(
     catalog: &Catalog,
 ) -> Allocation {
     let together = together_pairs(states, signals);
-    let needs: Vec<HandNeed> =
-        classification.hands_used.iter().map(|&h| hand_need(h, states, classification, signals, &together)).collect();
-    let mut engine = Engine { pool: Pool::new(catalog), rules: Vec::new() };
+    let needs: Vec<HandNeed> = classification
+        .hands_used
+        .iter()
+        .map(|&h| hand_need(h, states, classification, signals, &together))
+        .collect();
+    let mut engine = Engine {
+        pool: Pool::new(catalog),
+        rules: Vec::new(),
+    };
     let mut robots = Vec::new();
     let mut failure: Option<Failure> = None;
     let mut trajectory_possible = false;
@@ -70,31 +76,60 @@ pub fn allocate(
                 n.need.at_ms / 1000.0
             )
         } else {
-            format!("(peak at {:.2} s in {:?})", n.need.at_ms / 1000.0, n.need.state)
+            format!(
+                "(peak at {:.2} s in {:?})",
+                n.need.at_ms / 1000.0,
+                n.need.state
+            )
         }
     };
 
     match needs.as_slice() {
         [] => {
-            failure = Some(Failure { rule: 1, reason: "no hand carries force: there is nothing to replicate".into() });
+            failure = Some(Failure {
+                rule: 1,
+                reason: "no hand carries force: there is nothing to replicate".into(),
+            });
         }
         [one] => {
-            let role = if one.hand == Hand::Right { Role::Right } else { Role::Left };
-            match engine.assign(&format!("the {} hand", one.hand), one, one.need.force_n, &where_of(one), role) {
+            let role = if one.hand == Hand::Right {
+                Role::Right
+            } else {
+                Role::Left
+            };
+            match engine.assign(
+                &format!("the {} hand", one.hand),
+                one,
+                one.need.force_n,
+                &where_of(one),
+                role,
+            ) {
                 Ok(r) => {
                     trajectory_possible = true;
                     robots.extend(r);
                 }
                 Err(f) => {
-                    trajectory_possible = engine.rules.iter().any(|r| r.rule == 5 && r.outcome == rules::Outcome::Pass);
+                    trajectory_possible = engine
+                        .rules
+                        .iter()
+                        .any(|r| r.rule == 5 && r.outcome == rules::Outcome::Pass);
                     failure = Some(f);
                 }
             }
         }
         [right, left, ..] => {
-            let (right, left) = if right.hand == Hand::Right { (right, left) } else { (left, right) };
+            let (right, left) = if right.hand == Hand::Right {
+                (right, left)
+            } else {
+                (left, right)
+            };
             let mut single = None;
-            match rule3_possible(classification.bimanual, right, left, classification.relative_motion_m) {
+            match rule3_possible(
+                classification.bimanual,
+                right,
+                left,
+                classification.relative_motion_m,
+            ) {
                 Err(why) => engine.rule3(false, why),
                 Ok(()) => {
                     // One robot for both hands: the union of motions, the combined force.
@@ -102,25 +137,58 @@ pub fn allocate(
                     both.max_vertical_m = right.max_vertical_m.max(left.max_vertical_m);
                     both.max_horizontal_m = right.max_horizontal_m.max(left.max_horizontal_m);
                     let (force, at, how) = if classification.bimanual == BimanualClass::Symmetric {
-                        let w = [right.window_ms[0].min(left.window_ms[0]), right.window_ms[1].max(left.window_ms[1])];
+                        let w = [
+                            right.window_ms[0].min(left.window_ms[0]),
+                            right.window_ms[1].max(left.window_ms[1]),
+                        ];
                         let (f, at) = shared_peak(signals, w[0], w[1], 1);
-                        (f, at, "one gripper holds what both hands held (closed kinematic chain)")
+                        (
+                            f,
+                            at,
+                            "one gripper holds what both hands held (closed kinematic chain)",
+                        )
                     } else if right.need.force_n >= left.need.force_n {
-                        (right.need.force_n, right.need.at_ms, "the hands act one after the other")
+                        (
+                            right.need.force_n,
+                            right.need.at_ms,
+                            "the hands act one after the other",
+                        )
                     } else {
-                        (left.need.force_n, left.need.at_ms, "the hands act one after the other")
+                        (
+                            left.need.force_n,
+                            left.need.at_ms,
+                            "the hands act one after the other",
+                        )
                     };
-                    let mut trial = Engine { pool: engine.pool.clone(), rules: Vec::new() };
-                    match trial.assign("both hands", &both, force, &format!("({how}; peak at {:.2} s)", at / 1000.0), Role::Both) {
+                    let mut trial = Engine {
+                        pool: engine.pool.clone(),
+                        rules: Vec::new(),
+                    };
+                    match trial.assign(
+                        "both hands",
+                        &both,
+                        force,
+                        &format!("({how}; peak at {:.2} s)", at / 1000.0),
+                        Role::Both,
+                    ) {
                         Ok(r) => {
-                            engine.rule3(true, format!("the hands are {}: one robot replicates both ({how})", classification.bimanual));
+                            engine.rule3(
+                                true,
+                                format!(
+                                    "the hands are {}: one robot replicates both ({how})",
+                                    classification.bimanual
+                                ),
+                            );
                             engine.rules.extend(trial.rules);
                             engine.pool = trial.pool;
                             single = Some(r);
                         }
                         Err(f) => engine.rule3(
                             false,
-                            format!("the hands are {}, but no single robot can do both: rule {} — {}", classification.bimanual, f.rule, f.reason),
+                            format!(
+                                "the hands are {}, but no single robot can do both: rule {} — {}",
+                                classification.bimanual, f.rule, f.reason
+                            ),
                         ),
                     }
                 }
@@ -133,7 +201,13 @@ pub fn allocate(
                 None => {
                     let mut divided = Vec::new();
                     for (need, role) in [(right, Role::Right), (left, Role::Left)] {
-                        match engine.assign(&format!("the {} hand", need.hand), need, need.need.force_n, &where_of(need), role) {
+                        match engine.assign(
+                            &format!("the {} hand", need.hand),
+                            need,
+                            need.need.force_n,
+                            &where_of(need),
+                            role,
+                        ) {
                             Ok(r) => divided.extend(r),
                             Err(f) => {
                                 failure = Some(f);
@@ -143,11 +217,23 @@ pub fn allocate(
                     }
                     match &failure {
                         None => {
-                            let ids: Vec<String> = divided.iter().map(|a| format!("{} ({})", a.id, a.role)).collect();
-                            engine.rule4(true, format!("the task is divided between robots, each hand to its own: {}", ids.join(", ")));
+                            let ids: Vec<String> = divided
+                                .iter()
+                                .map(|a| format!("{} ({})", a.id, a.role))
+                                .collect();
+                            engine.rule4(
+                                true,
+                                format!(
+                                    "the task is divided between robots, each hand to its own: {}",
+                                    ids.join(", ")
+                                ),
+                            );
                             robots.extend(divided);
                         }
-                        Some(f) => engine.rule4(false, format!("the task cannot be divided: rule {} — {}", f.rule, f.reason)),
+                        Some(f) => engine.rule4(
+                            false,
+                            format!("the task cannot be divided: rule {} — {}", f.rule, f.reason),
+                        ),
                     }
                 }
             }
@@ -206,12 +292,21 @@ fn count_words(n: usize) -> &'static str {
 /// Builds the Table 5 row. Forces are compared with the grasping force of the robot
 /// type the hand was given (the paper's "5 kgf" is the lift robot's).
 pub fn table5(a: &Allocation, catalog: &Catalog) -> Table5Row {
-    let hands_used = format!("{} hand{}", count_words(a.hands), if a.hands == 1 { "" } else { "s" });
+    let hands_used = format!(
+        "{} hand{}",
+        count_words(a.hands),
+        if a.hands == 1 { "" } else { "s" }
+    );
     let grasps: Vec<String> = a.needs.iter().map(|n| n.grasp.to_string()).collect();
     let type_of_grasping = match a.needs.as_slice() {
         [one] => one.grasp.to_string(),
         [r, l] if r.grasp == l.grasp => format!("{} (both hands)", r.grasp),
-        _ => a.needs.iter().map(|n| format!("{} ({} hand)", n.grasp, n.hand)).collect::<Vec<_>>().join(", "),
+        _ => a
+            .needs
+            .iter()
+            .map(|n| format!("{} ({} hand)", n.grasp, n.hand))
+            .collect::<Vec<_>>()
+            .join(", "),
     };
     let _ = grasps;
     let limit_for = |hand: Hand| {
@@ -219,33 +314,57 @@ pub fn table5(a: &Allocation, catalog: &Catalog) -> Table5Row {
             .iter()
             .find(|r| r.hand == Some(hand) || r.role == Role::Both)
             .and_then(|r| catalog.get(&r.robot_type))
-            .or_else(|| catalog.robot_type.iter().max_by(|x, y| x.grasp_force_n.total_cmp(&y.grasp_force_n)))
+            .or_else(|| {
+                catalog
+                    .robot_type
+                    .iter()
+                    .max_by(|x, y| x.grasp_force_n.total_cmp(&y.grasp_force_n))
+            })
             .map(|t| t.grasp_force_n)
             .unwrap_or(0.0)
     };
     let force_for = |n: &HandNeed| {
         let lim = limit_for(n.hand);
-        let cmp = if n.peak_force_n > lim { "greater than" } else { "no greater than" };
+        let cmp = if n.peak_force_n > lim {
+            "greater than"
+        } else {
+            "no greater than"
+        };
         format!("{cmp} {:.0} kgf", n_to_kgf(lim))
     };
     let force_required = match a.needs.as_slice() {
         [one] => force_for(one),
-        many => many.iter().map(|n| format!("{} ({} hand)", force_for(n), n.hand)).collect::<Vec<_>>().join(", "),
+        many => many
+            .iter()
+            .map(|n| format!("{} ({} hand)", force_for(n), n.hand))
+            .collect::<Vec<_>>()
+            .join(", "),
     };
     let motion_trajectory = if a.trajectory_possible {
         "possible".to_string()
     } else if a.executable && a.hands >= 2 {
-        format!("not possible (divided into {} robots)", count_words(a.robots.iter().filter(|r| r.role != Role::Support).count()))
+        format!(
+            "not possible (divided into {} robots)",
+            count_words(a.robots.iter().filter(|r| r.role != Role::Support).count())
+        )
     } else {
         "not possible".to_string()
     };
-    let support_required = if a.support_required { "yes (object slipped)".to_string() } else { "no".to_string() };
+    let support_required = if a.support_required {
+        "yes (object slipped)".to_string()
+    } else {
+        "no".to_string()
+    };
     let decision = if !a.executable {
         let (rule, why) = a.failure.clone().unwrap_or((0, String::new()));
         format!("not executable (rule {rule}: {why})")
     } else {
         let mut parts = Vec::new();
-        let main: Vec<&Assigned> = a.robots.iter().filter(|r| r.role != Role::Support).collect();
+        let main: Vec<&Assigned> = a
+            .robots
+            .iter()
+            .filter(|r| r.role != Role::Support)
+            .collect();
         let mut by_type: Vec<(String, usize)> = Vec::new();
         for r in &main {
             match by_type.iter_mut().find(|(t, _)| *t == r.robot_type) {
@@ -254,12 +373,21 @@ pub fn table5(a: &Allocation, catalog: &Catalog) -> Table5Row {
             }
         }
         for (t, n) in &by_type {
-            parts.push(format!("{} {t} robot{}", count_words(*n), if *n == 1 { "" } else { "s" }));
+            parts.push(format!(
+                "{} {t} robot{}",
+                count_words(*n),
+                if *n == 1 { "" } else { "s" }
+            ));
         }
         let mut s = parts.join(" ");
         if main.iter().any(|r| r.role == Role::Assist) {
             s.push_str(" (force not enough)");
-        } else if main.iter().filter(|r| matches!(r.role, Role::Right | Role::Left)).count() >= 2 {
+        } else if main
+            .iter()
+            .filter(|r| matches!(r.role, Role::Right | Role::Left))
+            .count()
+            >= 2
+        {
             s.push_str(" (each hand assigned to one robot)");
         }
         for r in a.robots.iter().filter(|r| r.role == Role::Support) {
@@ -267,7 +395,14 @@ pub fn table5(a: &Allocation, catalog: &Catalog) -> Table5Row {
         }
         s
     };
-    Table5Row { hands_used, type_of_grasping, force_required, motion_trajectory, support_required, decision }
+    Table5Row {
+        hands_used,
+        type_of_grasping,
+        force_required,
+        motion_trajectory,
+        support_required,
+        decision,
+    }
 }
 
 /// The JSON answer of `teacher explain --json` (interchange §5, plus the Table 5 row).

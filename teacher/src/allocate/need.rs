@@ -76,14 +76,25 @@ pub fn hand_need(
     signals: &Signals<'_>,
     together: &[TogetherPair],
 ) -> HandNeed {
-    let feats: Vec<_> = classification.states.iter().filter(|f| f.hand == hand).collect();
+    let feats: Vec<_> = classification
+        .states
+        .iter()
+        .filter(|f| f.hand == hand)
+        .collect();
     let window_ms = [
-        feats.iter().map(|f| f.start_ms).fold(f64::INFINITY, f64::min),
+        feats
+            .iter()
+            .map(|f| f.start_ms)
+            .fold(f64::INFINITY, f64::min),
         feats.iter().map(|f| f.end_ms).fold(0.0, f64::max),
     ];
-    let peak = feats.iter().max_by(|a, b| a.peak_force_n.total_cmp(&b.peak_force_n)).copied();
-    let (peak_force_n, peak_at_ms, peak_state) =
-        peak.map(|f| (f.peak_force_n, f.peak_at_ms, f.name.clone())).unwrap_or((0.0, 0.0, String::new()));
+    let peak = feats
+        .iter()
+        .max_by(|a, b| a.peak_force_n.total_cmp(&b.peak_force_n))
+        .copied();
+    let (peak_force_n, peak_at_ms, peak_state) = peak
+        .map(|f| (f.peak_force_n, f.peak_at_ms, f.name.clone()))
+        .unwrap_or((0.0, 0.0, String::new()));
 
     // Grasp orientation over the whole window, at the samples that grip hardest.
     let stream = signals.data().hand(hand);
@@ -95,21 +106,56 @@ pub fn hand_need(
         .filter(|(_, f)| **f >= 0.5 * peak_force_n)
         .map(|(s, _)| s.t_ms)
         .collect();
-    let grasp_samples = (strong.len(), strong.first().copied().unwrap_or(0.0), strong.last().copied().unwrap_or(0.0));
+    let grasp_samples = (
+        strong.len(),
+        strong.first().copied().unwrap_or(0.0),
+        strong.last().copied().unwrap_or(0.0),
+    );
 
     // Force need: each state's peak, or the shared peak for states performed together.
-    let mut need = ForceNeed { force_n: 0.0, at_ms: 0.0, state: String::new(), shared: false };
-    for (i, s) in states.states.iter().enumerate().filter(|(_, s)| s.hand == hand) {
-        let Some(f) = feats.iter().find(|f| f.start_ms == s.start_ms && f.name == s.name) else { continue };
-        let pair = together.iter().find(|p| if hand == Hand::Right { p.right == i } else { p.left == i });
+    let mut need = ForceNeed {
+        force_n: 0.0,
+        at_ms: 0.0,
+        state: String::new(),
+        shared: false,
+    };
+    for (i, s) in states
+        .states
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.hand == hand)
+    {
+        let Some(f) = feats
+            .iter()
+            .find(|f| f.start_ms == s.start_ms && f.name == s.name)
+        else {
+            continue;
+        };
+        let pair = together.iter().find(|p| {
+            if hand == Hand::Right {
+                p.right == i
+            } else {
+                p.left == i
+            }
+        });
         let candidate = match pair {
             Some(p) => {
                 let other = &states.states[if hand == Hand::Right { p.left } else { p.right }];
                 let (lo, hi) = (s.start_ms.max(other.start_ms), s.end_ms.min(other.end_ms));
                 let (force_n, at_ms) = shared_peak(signals, lo, hi, 2);
-                ForceNeed { force_n, at_ms, state: s.name.clone(), shared: true }
+                ForceNeed {
+                    force_n,
+                    at_ms,
+                    state: s.name.clone(),
+                    shared: true,
+                }
             }
-            None => ForceNeed { force_n: f.peak_force_n, at_ms: f.peak_at_ms, state: s.name.clone(), shared: false },
+            None => ForceNeed {
+                force_n: f.peak_force_n,
+                at_ms: f.peak_at_ms,
+                state: s.name.clone(),
+                shared: false,
+            },
         };
         if candidate.force_n > need.force_n {
             need = candidate;
@@ -122,7 +168,10 @@ pub fn hand_need(
         .max_by(|a, b| a.displacement_m.norm().total_cmp(&b.displacement_m.norm()))
         .map(|f| (f.name.clone(), f.displacement_m, f.motion.clone()))
         .unwrap_or((String::new(), Vec3::ZERO, "none".into()));
-    let max_vertical_m = gripping.iter().map(|f| f.displacement_m.z.abs()).fold(0.0, f64::max);
+    let max_vertical_m = gripping
+        .iter()
+        .map(|f| f.displacement_m.z.abs())
+        .fold(0.0, f64::max);
     let max_horizontal_m = feats
         .iter()
         .map(|f| (f.displacement_m.x.powi(2) + f.displacement_m.y.powi(2)).sqrt())

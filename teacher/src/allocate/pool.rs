@@ -12,7 +12,10 @@ pub struct Pool<'a> {
 impl<'a> Pool<'a> {
     /// Every robot of the catalog free.
     pub fn new(catalog: &'a Catalog) -> Pool<'a> {
-        Pool { catalog, taken: vec![0; catalog.robot_type.len()] }
+        Pool {
+            catalog,
+            taken: vec![0; catalog.robot_type.len()],
+        }
     }
 
     /// The catalog.
@@ -27,13 +30,19 @@ impl<'a> Pool<'a> {
 
     /// Types with at least one free robot, with their index.
     pub fn types(&self) -> impl Iterator<Item = (usize, &'a RobotType)> + '_ {
-        self.catalog.robot_type.iter().enumerate().filter(move |(i, _)| self.free(*i) > 0)
+        self.catalog
+            .robot_type
+            .iter()
+            .enumerate()
+            .filter(move |(i, _)| self.free(*i) > 0)
     }
 
     /// Takes `n` free robots of type `t`; returns their ids.
     pub fn take(&mut self, t: usize, n: u32) -> Vec<String> {
         let name = &self.catalog.robot_type[t].name;
-        let ids = (0..n).map(|k| format!("{name}-{}", self.taken[t] + k + 1)).collect();
+        let ids = (0..n)
+            .map(|k| format!("{name}-{}", self.taken[t] + k + 1))
+            .collect();
         self.taken[t] += n;
         ids
     }

@@ -31,9 +31,9 @@
 
 use serde::Serialize;
 
+use manyhands_shared::Hand;
 use manyhands_shared::catalog::RobotType;
 use manyhands_shared::task::{BimanualClass, ManipulationStyle, Role, n_to_kgf};
-use manyhands_shared::Hand;
 
 use super::need::HandNeed;
 use super::pool::Pool;
@@ -97,32 +97,59 @@ fn kgf(n: f64) -> String {
 
 impl<'a> Engine<'a> {
     fn record(&mut self, rule: u8, ok: bool, detail: String) {
-        self.rules.push(RuleRecord { rule, outcome: if ok { Outcome::Pass } else { Outcome::Fail }, detail });
+        self.rules.push(RuleRecord {
+            rule,
+            outcome: if ok { Outcome::Pass } else { Outcome::Fail },
+            detail,
+        });
     }
 
     /// Rules 1, 5, 6 and 7 for one part of the task (a hand, or both hands), whose
     /// robots take `role`. `label` names the part in the log.
-    pub fn assign(&mut self, label: &str, need: &HandNeed, force_n: f64, force_where: &str, role: Role) -> Result<Vec<Assigned>, Failure> {
+    pub fn assign(
+        &mut self,
+        label: &str,
+        need: &HandNeed,
+        force_n: f64,
+        force_where: &str,
+        role: Role,
+    ) -> Result<Vec<Assigned>, Failure> {
         // Rule 1.
         let types: Vec<(usize, &RobotType)> = self.pool.types().collect();
-        let c1: Vec<(usize, &RobotType)> = types.iter().copied().filter(|(_, t)| t.gripper == need.grasp).collect();
+        let c1: Vec<(usize, &RobotType)> = types
+            .iter()
+            .copied()
+            .filter(|(_, t)| t.gripper == need.grasp)
+            .collect();
         let (n, t0, t1) = need.grasp_samples;
         let listing = |v: &[(usize, &RobotType)], pool: &Pool<'_>| {
             if v.is_empty() {
                 "none".to_string()
             } else {
-                v.iter().map(|(i, t)| format!("{} ({}, {} free)", t.name, t.gripper, pool.free(*i))).collect::<Vec<_>>().join(", ")
+                v.iter()
+                    .map(|(i, t)| format!("{} ({}, {} free)", t.name, t.gripper, pool.free(*i)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             }
         };
         let detail = format!(
             "{label} grasps {}: closing axis mean |cos| to world z {:.2} over {n} samples carrying ≥ half the peak, {:.2}–{:.2} s; free types with {} jaws: {}",
-            need.grasp, need.closing_axis_z_cos, t0 / 1000.0, t1 / 1000.0, need.grasp, listing(&c1, &self.pool)
+            need.grasp,
+            need.closing_axis_z_cos,
+            t0 / 1000.0,
+            t1 / 1000.0,
+            need.grasp,
+            listing(&c1, &self.pool)
         );
         self.record(1, !c1.is_empty(), detail);
         if c1.is_empty() {
             return Err(Failure {
                 rule: 1,
-                reason: format!("no free robot has a {} gripper (free: {})", need.grasp, listing(&types, &self.pool)),
+                reason: format!(
+                    "no free robot has a {} gripper (free: {})",
+                    need.grasp,
+                    listing(&types, &self.pool)
+                ),
             });
         }
 
@@ -134,22 +161,38 @@ impl<'a> Engine<'a> {
         };
         let c5: Vec<(usize, &RobotType)> = c1.iter().copied().filter(|(_, t)| fits(t)).collect();
         let needs = match (need.needs_lift(), need.needs_mobility()) {
-            (true, true) => format!("a lift axis (vertical {:.2} m) and a mobile base (horizontal {:.2} m)", need.max_vertical_m, need.max_horizontal_m),
+            (true, true) => format!(
+                "a lift axis (vertical {:.2} m) and a mobile base (horizontal {:.2} m)",
+                need.max_vertical_m, need.max_horizontal_m
+            ),
             (true, false) => format!("a lift axis (vertical {:.2} m)", need.max_vertical_m),
             (false, true) => format!("a mobile base (horizontal {:.2} m)", need.max_horizontal_m),
             (false, false) => "no motion beyond 4 cm".to_string(),
         };
         let detail = format!(
             "{label} moves {dir} (Δ = {:+.2}, {:+.2}, {:+.2} m in {state:?}): needs {needs}; candidates that can: {}",
-            d.x, d.y, d.z, listing(&c5, &self.pool)
+            d.x,
+            d.y,
+            d.z,
+            listing(&c5, &self.pool)
         );
         self.record(5, !c5.is_empty(), detail);
         if c5.is_empty() {
-            return Err(Failure { rule: 5, reason: format!("no free robot with a {} gripper can replicate the motion: it needs {needs}", need.grasp) });
+            return Err(Failure {
+                rule: 5,
+                reason: format!(
+                    "no free robot with a {} gripper can replicate the motion: it needs {needs}",
+                    need.grasp
+                ),
+            });
         }
 
         // Rule 6.
-        let mut c6: Vec<(usize, &RobotType)> = c5.iter().copied().filter(|(_, t)| t.grasp_force_n >= force_n).collect();
+        let mut c6: Vec<(usize, &RobotType)> = c5
+            .iter()
+            .copied()
+            .filter(|(_, t)| t.grasp_force_n >= force_n)
+            .collect();
         c6.sort_by(|a, b| a.1.capability_score().total_cmp(&b.1.capability_score()));
         let strongest = c5.iter().map(|(_, t)| t.grasp_force_n).fold(0.0, f64::max);
         let detail = format!(
@@ -157,21 +200,40 @@ impl<'a> Engine<'a> {
             kgf(force_n),
             kgf(strongest),
             match c6.first() {
-                Some((_, t)) => format!(": one {} robot is enough (the least capable that is)", t.name),
+                Some((_, t)) => format!(
+                    ": one {} robot is enough (the least capable that is)",
+                    t.name
+                ),
                 None => ": not enough for one robot".to_string(),
             }
         );
         self.record(6, !c6.is_empty(), detail);
         if let Some(&(i, t)) = c6.first() {
             let ids = self.pool.take(i, 1);
-            return Ok(ids.into_iter().map(|id| Assigned { id, robot_type: t.name.clone(), role, hand: hand_of(role) }).collect());
+            return Ok(ids
+                .into_iter()
+                .map(|id| Assigned {
+                    id,
+                    robot_type: t.name.clone(),
+                    role,
+                    hand: hand_of(role),
+                })
+                .collect());
         }
 
         // Rule 7.
-        let mut options: Vec<(u32, usize, &RobotType)> =
-            c5.iter().map(|&(i, t)| ((force_n / t.grasp_force_n).ceil() as u32, i, t)).collect();
-        options.sort_by(|a, b| a.0.cmp(&b.0).then(a.2.capability_score().total_cmp(&b.2.capability_score())));
-        let feasible = options.iter().find(|(n, i, _)| *n <= self.pool.free(*i)).copied();
+        let mut options: Vec<(u32, usize, &RobotType)> = c5
+            .iter()
+            .map(|&(i, t)| ((force_n / t.grasp_force_n).ceil() as u32, i, t))
+            .collect();
+        options.sort_by(|a, b| {
+            a.0.cmp(&b.0)
+                .then(a.2.capability_score().total_cmp(&b.2.capability_score()))
+        });
+        let feasible = options
+            .iter()
+            .find(|(n, i, _)| *n <= self.pool.free(*i))
+            .copied();
         match feasible {
             Some((n, i, t)) => {
                 self.record(
@@ -214,7 +276,11 @@ impl<'a> Engine<'a> {
     /// Rule 8: a support robot when the object slipped.
     pub fn support(&mut self, style: ManipulationStyle) -> Result<Option<Assigned>, Failure> {
         if style != ManipulationStyle::FlipSlip {
-            self.record(8, true, "the object did not slip: no support robot needed".into());
+            self.record(
+                8,
+                true,
+                "the object did not slip: no support robot needed".into(),
+            );
             return Ok(None);
         }
         let mut c: Vec<(usize, &RobotType)> = self.pool.types().filter(|(_, t)| t.mobile).collect();
@@ -229,10 +295,16 @@ impl<'a> Engine<'a> {
                 );
                 self.record(8, true, detail);
                 let id = self.pool.take(i, 1).remove(0);
-                Ok(Some(Assigned { id, robot_type: t.name.clone(), role: Role::Support, hand: None }))
+                Ok(Some(Assigned {
+                    id,
+                    robot_type: t.name.clone(),
+                    role: Role::Support,
+                    hand: None,
+                }))
             }
             None => {
-                let reason = "the object slipped and no free mobile robot is left to support it".to_string();
+                let reason =
+                    "the object slipped and no free mobile robot is left to support it".to_string();
                 self.record(8, false, reason.clone());
                 Err(Failure { rule: 8, reason })
             }
@@ -259,7 +331,12 @@ fn hand_of(role: Role) -> Option<Hand> {
 }
 
 /// Rule 3's precondition that does not depend on the catalog.
-pub fn rule3_possible(bimanual: BimanualClass, right: &HandNeed, left: &HandNeed, relative_m: Option<f64>) -> Result<(), String> {
+pub fn rule3_possible(
+    bimanual: BimanualClass,
+    right: &HandNeed,
+    left: &HandNeed,
+    relative_m: Option<f64>,
+) -> Result<(), String> {
     match bimanual {
         BimanualClass::Asymmetric => Err(format!(
             "the hands move relative to each other while both grip (relative motion {:.2} m; right {} in {:?}, left {} in {:?}): asymmetric, one robot cannot replicate both",

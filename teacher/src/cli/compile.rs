@@ -68,7 +68,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
             Emit::Json => (serde_json::to_string_pretty(&compiled.program)?, "json"),
             Emit::Dot => (to_dot(&compiled.program), "dot"),
         };
-        let path = a.emit_out.clone().unwrap_or_else(|| a.out.with_extension(ext));
+        let path = a
+            .emit_out
+            .clone()
+            .unwrap_or_else(|| a.out.with_extension(ext));
         manyhands_shared::fsutil::write_atomic(&path, text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
         println!("wrote {}", path.display());

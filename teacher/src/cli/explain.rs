@@ -75,7 +75,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let c = classify_taught(&t, &a.answers)?;
     let alloc = allocate(&c, &t.states, &Signals::new(&t.demo.data), &catalog);
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&answer_json(&alloc, &catalog))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&answer_json(&alloc, &catalog))?
+        );
     } else {
         println!(
             "task: {} hand(s), {} ({}), bimanual {}",
@@ -86,5 +89,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
         );
         print_allocation(&alloc, &catalog);
     }
-    Ok(if alloc.executable { ExitCode::SUCCESS } else { ExitCode::from(EXIT_NOT_EXECUTABLE) })
+    Ok(if alloc.executable {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_NOT_EXECUTABLE)
+    })
 }

@@ -17,14 +17,34 @@ pub struct Args {
 
 /// Runs `teacher inspect`.
 pub fn run(a: Args) -> Result<ExitCode> {
-    let bytes = std::fs::read(&a.program).with_context(|| format!("cannot read {}", a.program.display()))?;
-    let (p, hash) = decode_program(&bytes).with_context(|| format!("{} is refused", a.program.display()))?;
-    let method = check(&p.net).with_context(|| format!("{}: the coordination net fails verification", a.program.display()))?;
-    println!("{}: task {:?}, hash {hash}", a.program.display(), p.task.name);
-    println!("  {} hand(s), {}, bimanual {}; net: {method}", p.task.hands, p.task.style, p.task.bimanual);
+    let bytes = std::fs::read(&a.program)
+        .with_context(|| format!("cannot read {}", a.program.display()))?;
+    let (p, hash) =
+        decode_program(&bytes).with_context(|| format!("{} is refused", a.program.display()))?;
+    let method = check(&p.net).with_context(|| {
+        format!(
+            "{}: the coordination net fails verification",
+            a.program.display()
+        )
+    })?;
+    println!(
+        "{}: task {:?}, hash {hash}",
+        a.program.display(),
+        p.task.name
+    );
+    println!(
+        "  {} hand(s), {}, bimanual {}; net: {method}",
+        p.task.hands, p.task.style, p.task.bimanual
+    );
     for (r, m) in p.robots.iter().zip(&p.machines) {
         let names: Vec<&str> = m.states.iter().map(|s| s.name.as_str()).collect();
-        println!("  {} ({}, {}): {}", r.id, r.robot_type, r.role, names.join(" → "));
+        println!(
+            "  {} ({}, {}): {}",
+            r.id,
+            r.robot_type,
+            r.role,
+            names.join(" → ")
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -42,7 +42,15 @@ pub fn run(a: Args) -> Result<ExitCode> {
             let origin = s
                 .origin
                 .as_ref()
-                .map(|o| format!("{} {:?} {:.2}–{:.2} s", o.hand, o.name, o.start_ms / 1000.0, o.end_ms / 1000.0))
+                .map(|o| {
+                    format!(
+                        "{} {:?} {:.2}–{:.2} s",
+                        o.hand,
+                        o.name,
+                        o.start_ms / 1000.0,
+                        o.end_ms / 1000.0
+                    )
+                })
                 .unwrap_or_else(|| "added by rule 8".into());
             println!(
                 "  {}. {:?} — {} [{}; {:?}; expected {:.1} s, deadline {:.1} s]",
@@ -56,7 +64,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
             );
             for st in &s.steps {
                 let acts: Vec<String> = st.actions.iter().map(action_summary).collect();
-                println!("       {} until {}", acts.join(" + "), event_summary(&st.until));
+                println!(
+                    "       {} until {}",
+                    acts.join(" + "),
+                    event_summary(&st.until)
+                );
             }
         }
     }

@@ -63,7 +63,9 @@ pub fn prepare(a: &PipelineArgs) -> Result<Prepared> {
     let signals = Signals::new(&taught.demo.data);
     let allocation = allocate(&classification, &taught.states, &signals, &catalog);
     if let Some((rule, why)) = &allocation.failure {
-        bail!("the task is not executable with this catalog: rule {rule}: {why} (run `teacher explain` for every rule)");
+        bail!(
+            "the task is not executable with this catalog: rule {rule}: {why} (run `teacher explain` for every rule)"
+        );
     }
     let mapping = map(
         &allocation,
@@ -72,5 +74,12 @@ pub fn prepare(a: &PipelineArgs) -> Result<Prepared> {
         &catalog,
         mapping_file.as_ref().map(|(f, p)| (f, p.as_str())),
     )?;
-    Ok(Prepared { taught, classification, allocation, catalog, mapping_file, mapping })
+    Ok(Prepared {
+        taught,
+        classification,
+        allocation,
+        catalog,
+        mapping_file,
+        mapping,
+    })
 }

@@ -8,7 +8,9 @@ use std::fmt::Write as _;
 use manyhands_shared::program::{Action, FleetProgram, PlaceKind, StopEvent, Sync, TransitionKind};
 
 fn esc(s: &str) -> String {
-    s.replace('\\', "\\\\").replace('"', "\\\"").replace('\n', "\\n")
+    s.replace('\\', "\\\\")
+        .replace('"', "\\\"")
+        .replace('\n', "\\n")
 }
 
 /// A behavior in a few words.
@@ -17,14 +19,23 @@ pub fn action_summary(a: &Action) -> String {
         Action::CloseGripper { force_n } => format!("close_gripper {force_n:.0} N"),
         Action::OpenGripper { opening_m } => format!("open_gripper {:.0} mm", opening_m * 1000.0),
         Action::Lift { speed_mps, comply } => {
-            format!("{} {:.0} mm/s{}", a.name(), speed_mps.abs() * 1000.0, if *comply { " (base follows)" } else { "" })
+            format!(
+                "{} {:.0} mm/s{}",
+                a.name(),
+                speed_mps.abs() * 1000.0,
+                if *comply { " (base follows)" } else { "" }
+            )
         }
         Action::Drive { speed_mps } => format!("{} {:.0} mm/s", a.name(), speed_mps.abs() * 1000.0),
         Action::LiftTo { target } => match target {
-            manyhands_shared::program::LiftTarget::Metres { m } => format!("lift_to {:.0} mm", m * 1000.0),
+            manyhands_shared::program::LiftTarget::Metres { m } => {
+                format!("lift_to {:.0} mm", m * 1000.0)
+            }
             manyhands_shared::program::LiftTarget::GraspSite => "lift_to grasp site".into(),
         },
-        Action::Push { force_n, speed_mps } => format!("push ≤ {force_n:.0} N at {:.0} mm/s", speed_mps * 1000.0),
+        Action::Push { force_n, speed_mps } => {
+            format!("push ≤ {force_n:.0} N at {:.0} mm/s", speed_mps * 1000.0)
+        }
         Action::Turn { rate_radps } => format!("turn {:.0}°/s", rate_radps.to_degrees()),
         _ => a.name().to_string(),
     }
@@ -41,8 +52,15 @@ pub fn event_summary(e: &StopEvent) -> String {
         StopEvent::ForceBelow { newtons } => format!("force ≤ {newtons:.0} N"),
         StopEvent::Distance { metres } => format!("distance ≤ {metres:.2} m"),
         StopEvent::Timeout { ms } => format!("after {:.1} s", *ms as f64 / 1000.0),
-        StopEvent::Stalled { sensor, within, ms } => format!("{sensor:?} still ±{within:.3} for {:.1} s", *ms as f64 / 1000.0),
-        StopEvent::AnyOf { events } => events.iter().map(event_summary).collect::<Vec<_>>().join(" or "),
+        StopEvent::Stalled { sensor, within, ms } => format!(
+            "{sensor:?} still ±{within:.3} for {:.1} s",
+            *ms as f64 / 1000.0
+        ),
+        StopEvent::AnyOf { events } => events
+            .iter()
+            .map(event_summary)
+            .collect::<Vec<_>>()
+            .join(" or "),
     }
 }
 
@@ -50,21 +68,36 @@ pub fn event_summary(e: &StopEvent) -> String {
 pub fn to_dot(p: &FleetProgram) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "digraph fleet {{");
-    let _ = writeln!(out, "  graph [rankdir=TB, fontname=\"Helvetica\", label=\"{}\", labelloc=t, newrank=true];", esc(&format!("fleet program: {}", p.task.name)));
+    let _ = writeln!(
+        out,
+        "  graph [rankdir=TB, fontname=\"Helvetica\", label=\"{}\", labelloc=t, newrank=true];",
+        esc(&format!("fleet program: {}", p.task.name))
+    );
     let _ = writeln!(out, "  node [fontname=\"Helvetica\", fontsize=10];");
     for (r, m) in p.machines.iter().enumerate() {
         let slot = &p.robots[r];
         let _ = writeln!(out, "  subgraph cluster_robot_{r} {{");
-        let _ = writeln!(out, "    label=\"{}\";", esc(&format!("{} ({}, {})", slot.id, slot.robot_type, slot.role)));
+        let _ = writeln!(
+            out,
+            "    label=\"{}\";",
+            esc(&format!("{} ({}, {})", slot.id, slot.robot_type, slot.role))
+        );
         let _ = writeln!(out, "    style=rounded;");
         for (s, st) in m.states.iter().enumerate() {
             let mut label = format!("{}\\n", esc(&st.name));
             for step in &st.steps {
                 let acts: Vec<String> = step.actions.iter().map(action_summary).collect();
-                label.push_str(&esc(&format!("{} until {}", acts.join(" + "), event_summary(&step.until))));
+                label.push_str(&esc(&format!(
+                    "{} until {}",
+                    acts.join(" + "),
+                    event_summary(&step.until)
+                )));
                 label.push_str("\\l");
             }
-            let _ = writeln!(out, "    r{r}s{s} [shape=box, style=rounded, label=\"{label}\"];");
+            let _ = writeln!(
+                out,
+                "    r{r}s{s} [shape=box, style=rounded, label=\"{label}\"];"
+            );
         }
         for s in 1..m.states.len() {
             let _ = writeln!(out, "    r{r}s{} -> r{r}s{s};", s - 1);
@@ -74,24 +107,46 @@ pub fn to_dot(p: &FleetProgram) -> String {
     for (k, sync) in p.syncs.iter().enumerate() {
         match sync {
             Sync::Together { states } => {
-                let _ = writeln!(out, "  together{k} [shape=box, label=\"\", width=1.5, height=0.04, style=filled, fillcolor=black];");
+                let _ = writeln!(
+                    out,
+                    "  together{k} [shape=box, label=\"\", width=1.5, height=0.04, style=filled, fillcolor=black];"
+                );
                 for (r, s) in states {
-                    let _ = writeln!(out, "  together{k} -> r{r}s{s} [style=dashed, arrowhead=none, color=gray30];");
+                    let _ = writeln!(
+                        out,
+                        "  together{k} -> r{r}s{s} [style=dashed, arrowhead=none, color=gray30];"
+                    );
                 }
-                let members: Vec<String> = states.iter().map(|(r, s)| format!("r{r}s{s}")).collect();
+                let members: Vec<String> =
+                    states.iter().map(|(r, s)| format!("r{r}s{s}")).collect();
                 let _ = writeln!(out, "  {{ rank=same; {} }}", members.join("; "));
             }
             Sync::AfterFinish { before, after } => {
-                let _ = writeln!(out, "  r{}s{} -> r{}s{} [color=firebrick, style=bold, label=\"waits\", fontsize=8, constraint=false];", before.0, before.1, after.0, after.1);
+                let _ = writeln!(
+                    out,
+                    "  r{}s{} -> r{}s{} [color=firebrick, style=bold, label=\"waits\", fontsize=8, constraint=false];",
+                    before.0, before.1, after.0, after.1
+                );
             }
-            Sync::AfterStart { before, after, delay_ms } => {
-                let _ = writeln!(out, "  r{}s{} -> r{}s{} [color=navy, style=dotted, label=\"+{delay_ms} ms\", fontsize=8, constraint=false];", before.0, before.1, after.0, after.1);
+            Sync::AfterStart {
+                before,
+                after,
+                delay_ms,
+            } => {
+                let _ = writeln!(
+                    out,
+                    "  r{}s{} -> r{}s{} [color=navy, style=dotted, label=\"+{delay_ms} ms\", fontsize=8, constraint=false];",
+                    before.0, before.1, after.0, after.1
+                );
             }
         }
     }
     // The coordination net itself.
     let _ = writeln!(out, "  subgraph cluster_net {{");
-    let _ = writeln!(out, "    label=\"coordination net (condition/event Petri net)\"; style=dashed;");
+    let _ = writeln!(
+        out,
+        "    label=\"coordination net (condition/event Petri net)\"; style=dashed;"
+    );
     for (i, place) in p.net.places.iter().enumerate() {
         let marked = p.net.initial.contains(&(i as u32));
         let shape = match place.kind {
@@ -110,7 +165,11 @@ pub fn to_dot(p: &FleetProgram) -> String {
             TransitionKind::Start { .. } => "black",
             TransitionKind::Finish { .. } => "gray60",
         };
-        let _ = writeln!(out, "    t{i} [shape=box, width=0.6, height=0.08, style=filled, fillcolor={color}, label=\"\", xlabel=\"{}\", fontsize=7];", esc(&t.name));
+        let _ = writeln!(
+            out,
+            "    t{i} [shape=box, width=0.6, height=0.08, style=filled, fillcolor={color}, label=\"\", xlabel=\"{}\", fontsize=7];",
+            esc(&t.name)
+        );
         for p_ in &t.pre {
             let _ = writeln!(out, "    p{p_} -> t{i};");
         }

@@ -8,7 +8,8 @@ pub mod syncs;
 use manyhands_shared::catalog::Catalog;
 use manyhands_shared::program::check::{Method, NetError, check};
 use manyhands_shared::program::{
-    FleetProgram, ProgramHash, RobotSlot, RobotState, StateMachine, Sync, TaskSummary, build_net, encode_program,
+    FleetProgram, ProgramHash, RobotSlot, RobotState, StateMachine, Sync, TaskSummary, build_net,
+    encode_program,
 };
 use manyhands_shared::teaching::{StatesFile, TeachingData};
 
@@ -65,21 +66,40 @@ pub fn source_digest(data: &TeachingData, states: &StatesFile) -> String {
     h.finalize().to_hex().to_string()
 }
 
-fn file_syncs(mapping: &Mapping, file: &MappingFile, origin: &str) -> Result<Vec<Sync>, CompileError> {
+fn file_syncs(
+    mapping: &Mapping,
+    file: &MappingFile,
+    origin: &str,
+) -> Result<Vec<Sync>, CompileError> {
     let mut out = Vec::new();
     for (index, s) in file.sync.iter().enumerate() {
-        let bad = |reason: String| CompileError::BadSync { path: origin.into(), index, reason };
+        let bad = |reason: String| CompileError::BadSync {
+            path: origin.into(),
+            index,
+            reason,
+        };
         let one = |r: &Option<String>, field: &str| -> Result<(u16, u16), CompileError> {
-            let r = r.as_deref().ok_or_else(|| bad(format!("{field} is required for this kind")))?;
+            let r = r
+                .as_deref()
+                .ok_or_else(|| bad(format!("{field} is required for this kind")))?;
             mapping.resolve(r).map_err(bad)
         };
         out.push(match s.sync {
-            SyncKind::AfterFinish => Sync::AfterFinish { before: one(&s.before, "before")?, after: one(&s.after, "after")? },
-            SyncKind::AfterStart => {
-                Sync::AfterStart { before: one(&s.before, "before")?, after: one(&s.after, "after")?, delay_ms: s.delay_ms }
-            }
+            SyncKind::AfterFinish => Sync::AfterFinish {
+                before: one(&s.before, "before")?,
+                after: one(&s.after, "after")?,
+            },
+            SyncKind::AfterStart => Sync::AfterStart {
+                before: one(&s.before, "before")?,
+                after: one(&s.after, "after")?,
+                delay_ms: s.delay_ms,
+            },
             SyncKind::Together => Sync::Together {
-                states: s.states.iter().map(|r| mapping.resolve(r).map_err(bad)).collect::<Result<_, _>>()?,
+                states: s
+                    .states
+                    .iter()
+                    .map(|r| mapping.resolve(r).map_err(bad))
+                    .collect::<Result<_, _>>()?,
             },
         });
     }
@@ -108,7 +128,10 @@ pub struct Input<'a> {
 pub fn compile(input: Input<'_>) -> Result<Compiled, CompileError> {
     let a = input.allocation;
     if let Some((rule, reason)) = &a.failure {
-        return Err(CompileError::NotExecutable { rule: *rule, reason: reason.clone() });
+        return Err(CompileError::NotExecutable {
+            rule: *rule,
+            reason: reason.clone(),
+        });
     }
     let machines: Vec<StateMachine> = input
         .mapping
@@ -135,7 +158,10 @@ pub fn compile(input: Input<'_>) -> Result<Compiled, CompileError> {
         syncs.extend(file_syncs(input.mapping, file, origin)?);
     }
     let net = build_net(&machines, &syncs).map_err(|e| CompileError::BadSync {
-        path: input.mapping_file.map(|(_, o)| o.to_string()).unwrap_or_else(|| "(derived)".into()),
+        path: input
+            .mapping_file
+            .map(|(_, o)| o.to_string())
+            .unwrap_or_else(|| "(derived)".into()),
         index: 0,
         reason: e.to_string(),
     })?;
@@ -144,10 +170,16 @@ pub fn compile(input: Input<'_>) -> Result<Compiled, CompileError> {
         .mapping
         .robots
         .iter()
-        .map(|p| RobotSlot { id: p.id.clone(), robot_type: p.robot_type.clone(), role: p.role, hand: p.hand })
+        .map(|p| RobotSlot {
+            id: p.id.clone(),
+            robot_type: p.robot_type.clone(),
+            role: p.role,
+            hand: p.hand,
+        })
         .collect();
     let mut used = input.catalog.clone();
-    used.robot_type.retain(|t| input.mapping.robots.iter().any(|p| p.robot_type == t.name) || t.count > 0);
+    used.robot_type
+        .retain(|t| input.mapping.robots.iter().any(|p| p.robot_type == t.name) || t.count > 0);
     let program = FleetProgram {
         task: TaskSummary {
             name: input.task_name.to_string(),
@@ -162,8 +194,17 @@ pub fn compile(input: Input<'_>) -> Result<Compiled, CompileError> {
         syncs,
         net,
         catalog: used,
-        explanation: a.rules.iter().map(|r| format!("rule {}: {:?}: {}", r.rule, r.outcome, r.detail)).collect(),
+        explanation: a
+            .rules
+            .iter()
+            .map(|r| format!("rule {}: {:?}: {}", r.rule, r.outcome, r.detail))
+            .collect(),
     };
     let (bytes, hash) = encode_program(&program);
-    Ok(Compiled { program, bytes, hash, method })
+    Ok(Compiled {
+        program,
+        bytes,
+        hash,
+        method,
+    })
 }

@@ -57,39 +57,61 @@ pub fn derive(mapping: &Mapping, allocation: &Allocation) -> Vec<Sync> {
         }
     }
     // Support first.
-    for (s_idx, sup) in robots.iter().enumerate().filter(|(_, p)| p.role == Role::Support) {
-        let Some(last) = sup.states.len().checked_sub(1) else { continue };
+    for (s_idx, sup) in robots
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.role == Role::Support)
+    {
+        let Some(last) = sup.states.len().checked_sub(1) else {
+            continue;
+        };
         for (r, plan) in robots.iter().enumerate() {
             if plan.role != Role::Support && !plan.states.is_empty() {
-                syncs.push(Sync::AfterFinish { before: (s_idx as u16, last as u16), after: (r as u16, 0) });
+                syncs.push(Sync::AfterFinish {
+                    before: (s_idx as u16, last as u16),
+                    after: (r as u16, 0),
+                });
             }
         }
     }
     // The demonstrated order between hands.
-    let hand_robot = |r: usize| matches!(robots[r].role, Role::Right | Role::Left) && robots[r].hand.is_some();
+    let hand_robot =
+        |r: usize| matches!(robots[r].role, Role::Right | Role::Left) && robots[r].hand.is_some();
     for b in (0..robots.len()).filter(|&b| hand_robot(b)) {
         let mut req: Vec<i64> = vec![-1; robots.len()];
         for (s, st) in robots[b].states.iter().enumerate() {
             let Some(origin) = &st.origin else { continue };
-            for g in together.iter().filter(|g| g.contains(&(b as u16, s as u16))) {
+            for g in together
+                .iter()
+                .filter(|g| g.contains(&(b as u16, s as u16)))
+            {
                 for &(a, t) in g {
                     if a as usize != b {
                         req[a as usize] = req[a as usize].max(t as i64 - 1);
                     }
                 }
             }
-            for a in (0..robots.len()).filter(|&a| a != b && hand_robot(a) && robots[a].hand != robots[b].hand) {
+            for a in (0..robots.len())
+                .filter(|&a| a != b && hand_robot(a) && robots[a].hand != robots[b].hand)
+            {
                 let latest = robots[a]
                     .states
                     .iter()
                     .enumerate()
-                    .filter(|(_, x)| x.origin.as_ref().is_some_and(|o| o.end_ms <= origin.start_ms + ORDER_TOLERANCE_MS))
+                    .filter(|(_, x)| {
+                        x.origin
+                            .as_ref()
+                            .is_some_and(|o| o.end_ms <= origin.start_ms + ORDER_TOLERANCE_MS)
+                    })
                     .map(|(i, _)| i as i64)
                     .max();
                 if let Some(i) = latest
                     && i > req[a]
                 {
-                    syncs.push(Sync::AfterFinish { before: (a as u16, i as u16), after: (b as u16, s as u16) });
+                    syncs.push(Sync::AfterFinish {
+                        before: (a as u16, i as u16),
+                        after: (b as u16, s as u16),
+                    });
                     req[a] = i;
                 }
             }

@@ -126,15 +126,19 @@ pub enum MappingError {
 impl MappingFile {
     /// Parses mapping text; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<MappingFile, MappingError> {
-        toml::from_str(text)
-            .map_err(|e| MappingError::Parse { path: origin.into(), message: e.to_string().trim_end().to_string() })
+        toml::from_str(text).map_err(|e| MappingError::Parse {
+            path: origin.into(),
+            message: e.to_string().trim_end().to_string(),
+        })
     }
 
     /// Reads a mapping file.
     pub fn load(path: &Path) -> Result<MappingFile, MappingError> {
         let origin = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| MappingError::Io { path: origin.clone(), reason: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| MappingError::Io {
+            path: origin.clone(),
+            reason: e.to_string(),
+        })?;
         MappingFile::parse(&text, &origin)
     }
 }

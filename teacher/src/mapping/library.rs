@@ -18,9 +18,14 @@ pub fn behaviors(t: &RobotType) -> Vec<&'static str> {
 
 /// The sensors a type carries.
 pub fn sensors(t: &RobotType) -> Vec<Sensor> {
-    let mut v = vec![Sensor::JawForce, Sensor::JawOpening, Sensor::Distance, Sensor::Load];
+    let mut v = vec![
+        Sensor::JawForce,
+        Sensor::JawOpening,
+        Sensor::Distance,
+        Sensor::Load,
+    ];
     if t.has_lift() {
-        v.push(Sensor::LiftHeight);
+        v.extend([Sensor::LiftHeight, Sensor::LiftLoad]);
     }
     if t.mobile {
         v.push(Sensor::Travelled);

@@ -9,11 +9,11 @@ pub mod templates;
 
 use serde::Serialize;
 
+use manyhands_shared::Hand;
 use manyhands_shared::catalog::{Catalog, RobotType};
 use manyhands_shared::program::{StateOrigin, Step};
 use manyhands_shared::task::{BimanualClass, Role};
 use manyhands_shared::teaching::StatesFile;
-use manyhands_shared::Hand;
 
 use crate::allocate::Allocation;
 use crate::classify::Classification;
@@ -93,8 +93,18 @@ fn unique(names: &mut Vec<String>, name: &str) -> String {
 
 /// Which demonstrated states a robot replicates: its hand's states (both hands'
 /// for rule 3), skipping `Idle` and a `Keep State` without force.
-fn replicated(role: Role, hand: Option<Hand>, main_hand: Option<Hand>, c: &Classification, bimanual: BimanualClass) -> Vec<usize> {
-    let of_hand = |h: Hand| -> Vec<usize> { (0..c.states.len()).filter(|&i| c.states[i].hand == h).collect() };
+fn replicated(
+    role: Role,
+    hand: Option<Hand>,
+    main_hand: Option<Hand>,
+    c: &Classification,
+    bimanual: BimanualClass,
+) -> Vec<usize> {
+    let of_hand = |h: Hand| -> Vec<usize> {
+        (0..c.states.len())
+            .filter(|&i| c.states[i].hand == h)
+            .collect()
+    };
     match role {
         Role::Right | Role::Left => of_hand(hand.expect("hand roles carry their hand")),
         Role::Assist => main_hand.map(of_hand).unwrap_or_default(),
@@ -112,7 +122,9 @@ fn replicated(role: Role, hand: Option<Hand>, main_hand: Option<Hand>, c: &Class
 }
 
 fn type_of<'a>(catalog: &'a Catalog, name: &str) -> &'a RobotType {
-    catalog.get(name).expect("allocated robots come from the catalog")
+    catalog
+        .get(name)
+        .expect("allocated robots come from the catalog")
 }
 
 /// Maps every allocated robot's states with the default templates, then applies the
@@ -127,14 +139,18 @@ pub fn map(
     let c = classification;
     // Features are indexed apart from the states file; synchronisation speaks of the file.
     let file_index = |f: &crate::features::StateFeatures| {
-        states.states.iter().position(|s| s.hand == f.hand && s.name == f.name && s.start_ms == f.start_ms)
+        states
+            .states
+            .iter()
+            .position(|s| s.hand == f.hand && s.name == f.name && s.start_ms == f.start_ms)
     };
     let mut robots = Vec::new();
     let main_hand = allocation.robots.iter().find_map(|r| r.hand);
     for a in &allocation.robots {
         let t = type_of(catalog, &a.robot_type);
         let idx = replicated(a.role, a.hand, main_hand, c, allocation.bimanual);
-        let feats: Vec<&crate::features::StateFeatures> = idx.iter().map(|&i| &c.states[i]).collect();
+        let feats: Vec<&crate::features::StateFeatures> =
+            idx.iter().map(|&i| &c.states[i]).collect();
         let forward = forward_axis(&feats);
         let mut names = Vec::new();
         let mut planned = Vec::new();
@@ -159,14 +175,21 @@ pub fn map(
             let p = primitive_of(f, forward);
             let demo_ms = f.end_ms - f.start_ms;
             let steps = match (previous, p) {
-                (Some(Primitive::Flip { .. }), Primitive::Release) => templates::release_after_flip(t, demo_ms),
+                (Some(Primitive::Flip { .. }), Primitive::Release) => {
+                    templates::release_after_flip(t, demo_ms)
+                }
                 _ => templates::steps_for(p, t, demo_ms),
             };
             previous = Some(p);
             let (expected_ms, deadline_ms) = templates::timing(demo_ms);
             planned.push(PlannedState {
                 name: unique(&mut names, &f.name),
-                origin: Some(StateOrigin { hand: f.hand, name: f.name.clone(), start_ms: f.start_ms, end_ms: f.end_ms }),
+                origin: Some(StateOrigin {
+                    hand: f.hand,
+                    name: f.name.clone(),
+                    start_ms: f.start_ms,
+                    end_ms: f.end_ms,
+                }),
                 origin_index: file_index(f),
                 primitive: Some(p),
                 steps,
@@ -192,23 +215,47 @@ pub fn map(
     Ok(mapping)
 }
 
-fn apply_overrides(m: &mut Mapping, file: &MappingFile, origin: &str, catalog: &Catalog) -> Result<(), MappingError> {
-    let invalid = |field: String, reason: String| MappingError::Invalid { path: origin.into(), field, reason };
+fn apply_overrides(
+    m: &mut Mapping,
+    file: &MappingFile,
+    origin: &str,
+    catalog: &Catalog,
+) -> Result<(), MappingError> {
+    let invalid = |field: String, reason: String| MappingError::Invalid {
+        path: origin.into(),
+        field,
+        reason,
+    };
     for (k, o) in file.state.iter().enumerate() {
         let ids: Vec<String> = m.robots.iter().map(|r| r.id.clone()).collect();
         let Some(plan) = m.robots.iter_mut().find(|r| r.id == o.robot) else {
-            return Err(invalid(format!("state[{k}].robot"), format!("no robot {:?} in this allocation (robots: {})", o.robot, ids.join(", "))));
+            return Err(invalid(
+                format!("state[{k}].robot"),
+                format!(
+                    "no robot {:?} in this allocation (robots: {})",
+                    o.robot,
+                    ids.join(", ")
+                ),
+            ));
         };
         let t = type_of(catalog, &plan.robot_type);
         let names: Vec<String> = plan.states.iter().map(|s| s.name.clone()).collect();
         let Some(state) = plan.states.iter_mut().find(|s| s.name == o.name) else {
             return Err(invalid(
                 format!("state[{k}].name"),
-                format!("{} has no state {:?} (its states: {})", o.robot, o.name, names.join(", ")),
+                format!(
+                    "{} has no state {:?} (its states: {})",
+                    o.robot,
+                    o.name,
+                    names.join(", ")
+                ),
             ));
         };
         if o.step.is_empty() {
-            return Err(invalid(format!("state[{k}].step"), "a state needs at least one step".into()));
+            return Err(invalid(
+                format!("state[{k}].step"),
+                "a state needs at least one step".into(),
+            ));
         }
         let mut steps = Vec::new();
         for (j, s) in o.step.iter().enumerate() {
@@ -226,10 +273,23 @@ fn apply_overrides(m: &mut Mapping, file: &MappingFile, origin: &str, catalog: &
                     ));
                 }
             }
-            if let Some(sensor) = s.until.sensors().into_iter().find(|x| !library::sensors(t).contains(x)) {
-                return Err(invalid(format!("state[{k}].step[{j}].until"), format!("{} ({}) has no {sensor:?} sensor", o.robot, t.name)));
+            if let Some(sensor) = s
+                .until
+                .sensors()
+                .into_iter()
+                .find(|x| !library::sensors(t).contains(x))
+            {
+                return Err(invalid(
+                    format!("state[{k}].step[{j}].until"),
+                    format!("{} ({}) has no {sensor:?} sensor", o.robot, t.name),
+                ));
             }
-            steps.push(Step { priority: j as u8, actions: s.actions.clone(), until: s.until.clone(), timeout_ms: s.timeout_ms.unwrap_or(state.deadline_ms) });
+            steps.push(Step {
+                priority: j as u8,
+                actions: s.actions.clone(),
+                until: s.until.clone(),
+                timeout_ms: s.timeout_ms.unwrap_or(state.deadline_ms),
+            });
         }
         state.steps = steps;
         state.from = StepsFrom::MappingFile;
@@ -240,17 +300,38 @@ fn apply_overrides(m: &mut Mapping, file: &MappingFile, origin: &str, catalog: &
 impl Mapping {
     /// Resolves `robot/state` to indices.
     pub fn resolve(&self, reference: &str) -> Result<(u16, u16), String> {
-        let (robot, state) = reference.split_once('/').ok_or_else(|| format!("{reference:?} is not of the form robot/state"))?;
-        let r = self.robots.iter().position(|p| p.id == robot).ok_or_else(|| format!("no robot {robot:?}"))?;
-        let s = self.robots[r].states.iter().position(|s| s.name == state).ok_or_else(|| {
-            let names: Vec<&str> = self.robots[r].states.iter().map(|s| s.name.as_str()).collect();
-            format!("{robot} has no state {state:?} (its states: {})", names.join(", "))
-        })?;
+        let (robot, state) = reference
+            .split_once('/')
+            .ok_or_else(|| format!("{reference:?} is not of the form robot/state"))?;
+        let r = self
+            .robots
+            .iter()
+            .position(|p| p.id == robot)
+            .ok_or_else(|| format!("no robot {robot:?}"))?;
+        let s = self.robots[r]
+            .states
+            .iter()
+            .position(|s| s.name == state)
+            .ok_or_else(|| {
+                let names: Vec<&str> = self.robots[r]
+                    .states
+                    .iter()
+                    .map(|s| s.name.as_str())
+                    .collect();
+                format!(
+                    "{robot} has no state {state:?} (its states: {})",
+                    names.join(", ")
+                )
+            })?;
         Ok((r as u16, s as u16))
     }
 
     /// Whether a primitive of this robot's states is a given one (for tests and docs).
     pub fn primitives(&self, robot: &str) -> Vec<Option<Primitive>> {
-        self.robots.iter().find(|r| r.id == robot).map(|r| r.states.iter().map(|s| s.primitive).collect()).unwrap_or_default()
+        self.robots
+            .iter()
+            .find(|r| r.id == robot)
+            .map(|r| r.states.iter().map(|s| s.primitive).collect())
+            .unwrap_or_default()
     }
 }

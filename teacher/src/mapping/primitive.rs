@@ -63,7 +63,10 @@ pub enum Primitive {
 impl Primitive {
     /// The state starts with the object in the jaws.
     pub fn needs_grip(self) -> bool {
-        !matches!(self, Primitive::Approach | Primitive::Touch | Primitive::Grasp)
+        !matches!(
+            self,
+            Primitive::Approach | Primitive::Touch | Primitive::Grasp
+        )
     }
 
     /// A short name.
@@ -89,7 +92,11 @@ pub fn primitive_of(f: &StateFeatures, forward: [f64; 2]) -> Primitive {
     let along = d.x * forward[0] + d.y * forward[1];
     let horizontal = (d.x * d.x + d.y * d.y).sqrt();
     if f.mean_force_n < GRIP_N && f.start_force_n < GRIP_N && f.end_force_n < GRIP_N {
-        return if d.norm() >= MOTION_THRESHOLD_M { Primitive::Approach } else { Primitive::Touch };
+        return if d.norm() >= MOTION_THRESHOLD_M {
+            Primitive::Approach
+        } else {
+            Primitive::Touch
+        };
     }
     if f.end_force_n < 0.4 * f.start_force_n.max(f.mean_force_n) {
         return Primitive::Release;
@@ -102,10 +109,16 @@ pub fn primitive_of(f: &StateFeatures, forward: [f64; 2]) -> Primitive {
         return Primitive::Hold;
     }
     if d.z >= MOTION_THRESHOLD_M && f.rotation_deg > FLIP_TURN_DEG {
-        return Primitive::Flip { dz: d.z, forward: along };
+        return Primitive::Flip {
+            dz: d.z,
+            forward: along,
+        };
     }
     if d.z >= MOTION_THRESHOLD_M {
-        return Primitive::Lift { dz: d.z, forward: along };
+        return Primitive::Lift {
+            dz: d.z,
+            forward: along,
+        };
     }
     if d.z <= -MOTION_THRESHOLD_M {
         return Primitive::Lower { dz: -d.z };

@@ -50,8 +50,9 @@ pub const FLIP_STALL_M: f32 = 0.003;
 pub const FLIP_STALL_MS: u32 = 1500;
 /// Backing off after a release, metres.
 pub const BACK_OFF_M: f32 = 0.08;
-/// How far a release after a flip may lower the object before opening, metres.
-pub const SET_DOWN_M: f32 = 0.05;
+/// How far the base creeps forward while a release after a flip sets the object
+/// down, metres.
+pub const SET_DOWN_CREEP_M: f32 = 0.06;
 
 /// Expected duration and deadline of a state, ms of robot time.
 pub fn timing(demo_ms: f64) -> (u32, u32) {
@@ -61,7 +62,12 @@ pub fn timing(demo_ms: f64) -> (u32, u32) {
 }
 
 fn step(priority: u8, actions: Vec<Action>, until: StopEvent, timeout_ms: u32) -> Step {
-    Step { priority, actions, until, timeout_ms }
+    Step {
+        priority,
+        actions,
+        until,
+        timeout_ms,
+    }
 }
 
 /// The default steps of `p` for a robot of type `t`; `demo_ms` is the demonstrated
@@ -74,57 +80,124 @@ pub fn steps_for(p: Primitive, t: &RobotType, demo_ms: f64) -> Vec<Step> {
     let speed = |d: f64, (lo, hi): (f64, f64)| (d.abs() / robot_s).clamp(lo, hi) as f32;
     match p {
         Primitive::Approach => {
-            let mut v = vec![step(0, vec![Action::OpenGripper { opening_m: open }], StopEvent::Reached, deadline)];
+            let mut v = vec![step(
+                0,
+                vec![Action::OpenGripper { opening_m: open }],
+                StopEvent::Reached,
+                deadline,
+            )];
             if t.has_lift() {
-                v.push(step(1, vec![Action::LiftTo { target: LiftTarget::GraspSite }], StopEvent::Reached, deadline));
+                v.push(step(
+                    1,
+                    vec![Action::LiftTo {
+                        target: LiftTarget::GraspSite,
+                    }],
+                    StopEvent::Reached,
+                    deadline,
+                ));
             }
-            v.push(step(2, vec![Action::Drive { speed_mps: APPROACH_MPS }], StopEvent::Contact, deadline));
+            v.push(step(
+                2,
+                vec![Action::Drive {
+                    speed_mps: APPROACH_MPS,
+                }],
+                StopEvent::Contact,
+                deadline,
+            ));
             v
         }
-        Primitive::Touch => vec![step(0, vec![Action::Drive { speed_mps: CREEP_MPS }], StopEvent::Contact, deadline)],
+        Primitive::Touch => vec![step(
+            0,
+            vec![Action::Drive {
+                speed_mps: CREEP_MPS,
+            }],
+            StopEvent::Contact,
+            deadline,
+        )],
         Primitive::Grasp => vec![step(
             0,
             vec![Action::CloseGripper { force_n: grip }],
-            StopEvent::ForceAbove { newtons: 0.9 * grip },
+            StopEvent::ForceAbove {
+                newtons: 0.9 * grip,
+            },
             deadline,
         )],
-        Primitive::Hold => vec![step(0, vec![Action::Hold], StopEvent::Timeout { ms: expected }, deadline.max(expected + 1000))],
+        Primitive::Hold => vec![step(
+            0,
+            vec![Action::Hold],
+            StopEvent::Timeout { ms: expected },
+            deadline.max(expected + 1000),
+        )],
         Primitive::Lift { dz, forward } => {
             let lift = speed(dz, LIFT_MPS);
             let mut actions = Vec::new();
             if forward.abs() >= 0.04 {
                 // The hand also moved along the robot's axis: drive that way in
                 // proportion, and follow the object's pull on top of it.
-                actions.push(Action::Drive { speed_mps: (forward / dz.max(1e-3)) as f32 * lift });
+                actions.push(Action::Drive {
+                    speed_mps: (forward / dz.max(1e-3)) as f32 * lift,
+                });
             }
-            actions.push(Action::Lift { speed_mps: lift, comply: forward.abs() >= 0.04 });
-            vec![step(0, actions, StopEvent::Changed { sensor: Sensor::LiftHeight, by: dz.min(t.lift_travel_m()) as f32 }, deadline)]
+            actions.push(Action::Lift {
+                speed_mps: lift,
+                comply: forward.abs() >= 0.04,
+            });
+            vec![step(
+                0,
+                actions,
+                StopEvent::Changed {
+                    sensor: Sensor::LiftHeight,
+                    by: dz.min(t.lift_travel_m()) as f32,
+                },
+                deadline,
+            )]
         }
         Primitive::Flip { dz, .. } => vec![
             step(
                 0,
-                vec![Action::Lift { speed_mps: speed(dz, LIFT_MPS), comply: true }],
+                vec![Action::Lift {
+                    speed_mps: speed(dz, LIFT_MPS),
+                    comply: true,
+                }],
                 // The object turns about its far edge: the grasped edge cannot rise
                 // beyond the top of that arc, however high the hand went.
                 StopEvent::AnyOf {
                     events: vec![
-                        StopEvent::Changed { sensor: Sensor::LiftHeight, by: dz.min(t.lift_travel_m()) as f32 },
-                        StopEvent::Stalled { sensor: Sensor::LiftHeight, within: FLIP_STALL_M, ms: FLIP_STALL_MS },
+                        StopEvent::Changed {
+                            sensor: Sensor::LiftHeight,
+                            by: dz.min(t.lift_travel_m()) as f32,
+                        },
+                        StopEvent::Stalled {
+                            sensor: Sensor::LiftHeight,
+                            within: FLIP_STALL_M,
+                            ms: FLIP_STALL_MS,
+                        },
                     ],
                 },
                 deadline,
             ),
             step(
                 1,
-                vec![Action::Drive { speed_mps: CREEP_MPS }],
-                StopEvent::Changed { sensor: Sensor::Travelled, by: TIP_PUSH_M },
+                vec![Action::Drive {
+                    speed_mps: CREEP_MPS,
+                }],
+                StopEvent::Changed {
+                    sensor: Sensor::Travelled,
+                    by: TIP_PUSH_M,
+                },
                 deadline,
             ),
         ],
         Primitive::Lower { dz } => vec![step(
             0,
-            vec![Action::Lift { speed_mps: -speed(dz, LIFT_MPS), comply: false }],
-            StopEvent::Changed { sensor: Sensor::LiftHeight, by: -(dz as f32) },
+            vec![Action::Lift {
+                speed_mps: -speed(dz, LIFT_MPS),
+                comply: false,
+            }],
+            StopEvent::Changed {
+                sensor: Sensor::LiftHeight,
+                by: -(dz as f32),
+            },
             deadline,
         )],
         Primitive::Move { forward } => {
@@ -132,30 +205,46 @@ pub fn steps_for(p: Primitive, t: &RobotType, demo_ms: f64) -> Vec<Step> {
             vec![step(
                 0,
                 vec![Action::Drive { speed_mps: v }],
-                StopEvent::Changed { sensor: Sensor::Travelled, by: forward.abs() as f32 },
+                StopEvent::Changed {
+                    sensor: Sensor::Travelled,
+                    by: forward.abs() as f32,
+                },
                 deadline,
             )]
         }
-        Primitive::Release => vec![step(0, vec![Action::OpenGripper { opening_m: open }], StopEvent::Reached, deadline)],
+        Primitive::Release => vec![step(
+            0,
+            vec![Action::OpenGripper { opening_m: open }],
+            StopEvent::Reached,
+            deadline,
+        )],
     }
 }
 
-/// A release after a flip: set the object down first — lower slowly until the lift
-/// stalls (the object stands on the floor) or has come down [`SET_DOWN_M`] — since
-/// a flipped object hangs from the jaws a little above the floor and would catch on
-/// them; then open the jaws and back off.
+/// A release after a flip: set the object down while nudging it forward — lower
+/// slowly and creep forward [`SET_DOWN_CREEP_M`] at once — then open the jaws and
+/// back off. A flipped object hangs from the jaws a little above the floor; lowered
+/// straight down it settles back onto the tool, released where it hangs it falls
+/// either way; carried forward as it lands, it goes past its balance point.
 pub fn release_after_flip(t: &RobotType, demo_ms: f64) -> Vec<Step> {
     let (_, deadline) = timing(demo_ms);
     let mut v = Vec::new();
-    if t.has_lift() {
+    if t.mobile {
+        let mut actions = vec![Action::Drive {
+            speed_mps: CREEP_MPS,
+        }];
+        if t.has_lift() {
+            actions.push(Action::Lift {
+                speed_mps: -LIFT_MPS.0 as f32,
+                comply: false,
+            });
+        }
         v.push(step(
             0,
-            vec![Action::Lift { speed_mps: -LIFT_MPS.0 as f32, comply: false }],
-            StopEvent::AnyOf {
-                events: vec![
-                    StopEvent::Changed { sensor: Sensor::LiftHeight, by: -SET_DOWN_M },
-                    StopEvent::Stalled { sensor: Sensor::LiftHeight, within: FLIP_STALL_M, ms: 1000 },
-                ],
+            actions,
+            StopEvent::Changed {
+                sensor: Sensor::Travelled,
+                by: SET_DOWN_CREEP_M,
             },
             deadline,
         ));
@@ -164,7 +253,17 @@ pub fn release_after_flip(t: &RobotType, demo_ms: f64) -> Vec<Step> {
     open[0].priority = 1;
     v.extend(open);
     if t.mobile {
-        v.push(step(2, vec![Action::Drive { speed_mps: -CREEP_MPS }], StopEvent::Changed { sensor: Sensor::Travelled, by: BACK_OFF_M }, deadline));
+        v.push(step(
+            2,
+            vec![Action::Drive {
+                speed_mps: -CREEP_MPS,
+            }],
+            StopEvent::Changed {
+                sensor: Sensor::Travelled,
+                by: BACK_OFF_M,
+            },
+            deadline,
+        ));
     }
     v
 }
@@ -174,11 +273,24 @@ pub fn release_after_flip(t: &RobotType, demo_ms: f64) -> Vec<Step> {
 pub fn support_states(t: &RobotType) -> Vec<(&'static str, Vec<Step>, bool)> {
     let (_, deadline) = timing(5_000.0);
     vec![
-        ("support approach", steps_for(Primitive::Approach, t, 3_000.0), false),
-        ("support grasp", steps_for(Primitive::Grasp, t, 1_000.0), false),
+        (
+            "support approach",
+            steps_for(Primitive::Approach, t, 3_000.0),
+            false,
+        ),
+        (
+            "support grasp",
+            steps_for(Primitive::Grasp, t, 1_000.0),
+            false,
+        ),
         (
             "support",
-            vec![step(0, vec![Action::Support], StopEvent::Timeout { ms: 500 }, deadline)],
+            vec![step(
+                0,
+                vec![Action::Support],
+                StopEvent::Timeout { ms: 500 },
+                deadline,
+            )],
             true,
         ),
     ]

@@ -19,9 +19,11 @@ pub fn quiet_logs() {
 pub fn run_config(run: &str) -> Result<Config, PortError> {
     let mut cfg = Config::default();
     let prefix = iceoryx2_prefix(run);
-    cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| PortError::Config(format!("prefix {prefix:?}: {e:?}")))?;
+    cfg.global.prefix = FileName::new(prefix.as_bytes())
+        .map_err(|e| PortError::Config(format!("prefix {prefix:?}: {e:?}")))?;
     let root = iceoryx2_root(run);
-    let path = Path::new(root.as_bytes()).map_err(|e| PortError::Config(format!("root {root:?}: {e:?}")))?;
+    let path = Path::new(root.as_bytes())
+        .map_err(|e| PortError::Config(format!("root {root:?}: {e:?}")))?;
     cfg.global.set_root_path(&path);
     Ok(cfg)
 }
@@ -29,13 +31,17 @@ pub fn run_config(run: &str) -> Result<Config, PortError> {
 /// Creates this process's iceoryx2 node for run `run`, named `name`.
 pub fn node(run: &str, name: &str) -> Result<Node<ipc::Service>, PortError> {
     let cfg = run_config(run)?;
-    let node_name = NodeName::new(name).map_err(|e| PortError::Config(format!("node name {name:?}: {e:?}")))?;
+    let node_name =
+        NodeName::new(name).map_err(|e| PortError::Config(format!("node name {name:?}: {e:?}")))?;
     NodeBuilder::new()
         .name(&node_name)
         .config(&cfg)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| PortError::Open { what: format!("node {name}"), reason: format!("{e:?}") })
+        .map_err(|e| PortError::Open {
+            what: format!("node {name}"),
+            reason: format!("{e:?}"),
+        })
 }
 
 /// Names of the nodes of run `run` whose processes died; their stale resources are
@@ -45,13 +51,20 @@ pub fn reap_dead_nodes(run: &str) -> Result<Vec<String>, PortError> {
     let mut dead = Vec::new();
     Node::<ipc::Service>::list(&cfg, |state| {
         if let NodeState::Dead(view) = state {
-            let name = view.details().as_ref().map(|d| d.name().as_str().to_string()).unwrap_or_default();
+            let name = view
+                .details()
+                .as_ref()
+                .map(|d| d.name().as_str().to_string())
+                .unwrap_or_default();
             let _ = view.try_remove_stale_resources();
             dead.push(name);
         }
         CallbackProgression::Continue
     })
-    .map_err(|e| PortError::Open { what: "node list".into(), reason: format!("{e:?}") })?;
+    .map_err(|e| PortError::Open {
+        what: "node list".into(),
+        reason: format!("{e:?}"),
+    })?;
     Ok(dead)
 }
 
@@ -67,7 +80,10 @@ pub fn live_nodes(run: &str) -> Result<Vec<String>, PortError> {
         }
         CallbackProgression::Continue
     })
-    .map_err(|e| PortError::Open { what: "node list".into(), reason: format!("{e:?}") })?;
+    .map_err(|e| PortError::Open {
+        what: "node list".into(),
+        reason: format!("{e:?}"),
+    })?;
     Ok(alive)
 }
 
@@ -78,7 +94,9 @@ pub fn remove_run(run: &str) -> std::io::Result<usize> {
     let mut removed = 0;
     if let Ok(entries) = std::fs::read_dir("/dev/shm") {
         for e in entries.flatten() {
-            if e.file_name().to_string_lossy().starts_with(&prefix) && std::fs::remove_file(e.path()).is_ok() {
+            if e.file_name().to_string_lossy().starts_with(&prefix)
+                && std::fs::remove_file(e.path()).is_ok()
+            {
                 removed += 1;
             }
         }
@@ -107,4 +125,31 @@ pub fn leftovers(run: &str) -> Vec<String> {
         out.push(iceoryx2_root(run));
     }
     out
+}
+
+/// Removes run `run`'s shared memory and iceoryx2 directory when dropped, if no node
+/// of the run is alive any more: the last process of a run to leave cleans up (a
+/// killed one cannot; `fleet` cleans up after those). Create it before any node, so
+/// it is dropped after them.
+#[derive(Debug)]
+pub struct RunCleanup {
+    run: String,
+}
+
+impl RunCleanup {
+    /// Guards run `run`.
+    pub fn new(run: &str) -> RunCleanup {
+        RunCleanup {
+            run: run.to_string(),
+        }
+    }
+}
+
+impl Drop for RunCleanup {
+    fn drop(&mut self) {
+        let _ = reap_dead_nodes(&self.run);
+        if live_nodes(&self.run).is_ok_and(|n| n.is_empty()) {
+            let _ = remove_run(&self.run);
+        }
+    }
 }

@@ -26,9 +26,15 @@ pub enum PortError {
 }
 
 pub(crate) fn open_err(what: impl Into<String>, e: impl std::fmt::Debug) -> PortError {
-    PortError::Open { what: what.into(), reason: format!("{e:?}") }
+    PortError::Open {
+        what: what.into(),
+        reason: format!("{e:?}"),
+    }
 }
 
 pub(crate) fn io_err(what: impl Into<String>, e: impl std::fmt::Debug) -> PortError {
-    PortError::Io { what: what.into(), reason: format!("{e:?}") }
+    PortError::Io {
+        what: what.into(),
+        reason: format!("{e:?}"),
+    }
 }

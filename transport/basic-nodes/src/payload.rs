@@ -135,7 +135,14 @@ pub mod hold_reason {
     pub const CONTROLLER_DEAD: u8 = 2;
     /// The controller missed too many ticks.
     pub const CONTROLLER_SILENT: u8 = 3;
+    /// The world waits for every controller before its first tick: the frames are a
+    /// preview, answered with flags only; no command is applied.
+    pub const STARTING: u8 = 4;
 }
+
+/// The tick number of the world's start-gate frames (see [`hold_reason::STARTING`]):
+/// never a real tick, so an answer to the gate is never taken for an answer to tick 0.
+pub const GATE_TICK: u64 = u64::MAX;
 
 /// Hardware status of the robot.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]

@@ -37,7 +37,9 @@ pub struct ControllerNodes {
 
 impl std::fmt::Debug for ControllerNodes {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ControllerNodes").field("robot", &self.robot).finish_non_exhaustive()
+        f.debug_struct("ControllerNodes")
+            .field("robot", &self.robot)
+            .finish_non_exhaustive()
     }
 }
 
@@ -125,6 +127,9 @@ impl ControllerNodes {
     /// seen), then notifies the world.
     pub fn answer_only(&self, answer: Answer) -> Result<(), PortError> {
         send(&self.answer, answer, "answer")?;
-        self.answered.notify().map(|_| ()).map_err(|e| io_err(format!("{} answer", self.robot), e))
+        self.answered
+            .notify()
+            .map(|_| ())
+            .map_err(|e| io_err(format!("{} answer", self.robot), e))
     }
 }

@@ -20,7 +20,11 @@ const MAX_SUBSCRIBERS: usize = 6;
 const MAX_NODES: usize = 12;
 
 /// Opens (or creates) the pub/sub service of `robot`'s `node`.
-pub fn pubsub<T>(node: &Node<ipc::Service>, robot: &str, which: BasicNode) -> Result<PubSubFactory<ipc::Service, T, ()>, PortError>
+pub fn pubsub<T>(
+    node: &Node<ipc::Service>,
+    robot: &str,
+    which: BasicNode,
+) -> Result<PubSubFactory<ipc::Service, T, ()>, PortError>
 where
     T: std::fmt::Debug + ZeroCopySend + Copy + 'static,
 {
@@ -40,19 +44,32 @@ where
 }
 
 /// A publisher on a factory.
-pub fn publisher<T>(f: &PubSubFactory<ipc::Service, T, ()>, what: &str) -> Result<Publisher<ipc::Service, T, ()>, PortError>
+pub fn publisher<T>(
+    f: &PubSubFactory<ipc::Service, T, ()>,
+    what: &str,
+) -> Result<Publisher<ipc::Service, T, ()>, PortError>
 where
     T: std::fmt::Debug + ZeroCopySend + Copy + 'static,
 {
-    f.publisher_builder().max_loaned_samples(2).create().map_err(|e| open_err(format!("publisher {what}"), e))
+    f.publisher_builder()
+        .max_loaned_samples(2)
+        .create()
+        .map_err(|e| open_err(format!("publisher {what}"), e))
 }
 
 /// A subscriber on a factory, asking for the latest sample already published.
-pub fn subscriber<T>(f: &PubSubFactory<ipc::Service, T, ()>, what: &str) -> Result<Subscriber<ipc::Service, T, ()>, PortError>
+pub fn subscriber<T>(
+    f: &PubSubFactory<ipc::Service, T, ()>,
+    what: &str,
+) -> Result<Subscriber<ipc::Service, T, ()>, PortError>
 where
     T: std::fmt::Debug + ZeroCopySend + Copy + 'static,
 {
-    f.subscriber_builder().buffer_size(4).history_request(1).create().map_err(|e| open_err(format!("subscriber {what}"), e))
+    f.subscriber_builder()
+        .buffer_size(4)
+        .history_request(1)
+        .create()
+        .map_err(|e| open_err(format!("subscriber {what}"), e))
 }
 
 /// Which event service.
@@ -74,6 +91,12 @@ fn event_name(robot: &str, e: Event) -> String {
     }
 }
 
+/// The two ends of an event service, each present when asked for.
+pub type EventPorts = (
+    Option<Notifier<ipc::Service>>,
+    Option<Listener<ipc::Service>>,
+);
+
 /// Opens the event service, returning a notifier, a listener, or both, as asked.
 pub fn event(
     node: &Node<ipc::Service>,
@@ -81,7 +104,7 @@ pub fn event(
     e: Event,
     notifier: bool,
     listener: bool,
-) -> Result<(Option<Notifier<ipc::Service>>, Option<Listener<ipc::Service>>), PortError> {
+) -> Result<EventPorts, PortError> {
     let name = event_name(robot, e);
     let svc_name = ServiceName::new(&name).map_err(|err| open_err(&name, err))?;
     let svc = node
@@ -92,8 +115,24 @@ pub fn event(
         .max_nodes(MAX_NODES)
         .open_or_create()
         .map_err(|err| open_err(&name, err))?;
-    let n = if notifier { Some(svc.notifier_builder().create().map_err(|err| open_err(format!("notifier {name}"), err))?) } else { None };
-    let l = if listener { Some(svc.listener_builder().create().map_err(|err| open_err(format!("listener {name}"), err))?) } else { None };
+    let n = if notifier {
+        Some(
+            svc.notifier_builder()
+                .create()
+                .map_err(|err| open_err(format!("notifier {name}"), err))?,
+        )
+    } else {
+        None
+    };
+    let l = if listener {
+        Some(
+            svc.listener_builder()
+                .create()
+                .map_err(|err| open_err(format!("listener {name}"), err))?,
+        )
+    } else {
+        None
+    };
     Ok((n, l))
 }
 
@@ -102,7 +141,9 @@ pub fn send<T>(p: &Publisher<ipc::Service, T, ()>, v: T, what: &str) -> Result<(
 where
     T: std::fmt::Debug + ZeroCopySend + Copy + 'static,
 {
-    p.send_copy(v).map(|_| ()).map_err(|e| io_err(format!("send {what}"), e))
+    p.send_copy(v)
+        .map(|_| ())
+        .map_err(|e| io_err(format!("send {what}"), e))
 }
 
 /// The latest sample on `s`, if any arrived.

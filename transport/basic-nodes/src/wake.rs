@@ -28,17 +28,26 @@ impl Waker {
     pub fn new(run: &str, robot: &str) -> Result<Waker, PortError> {
         let n = node(run, &format!("waker-{robot}"))?;
         let (notifier, _) = event(&n, robot, Event::Wake, true, false)?;
-        Ok(Waker { notifier: notifier.expect("asked for a notifier"), _node: n })
+        Ok(Waker {
+            notifier: notifier.expect("asked for a notifier"),
+            _node: n,
+        })
     }
 
     /// Wakes the control loop.
     pub fn wake(&self) -> Result<(), PortError> {
-        self.notifier.notify().map(|_| ()).map_err(|e| io_err("wake", e))
+        self.notifier
+            .notify()
+            .map(|_| ())
+            .map_err(|e| io_err("wake", e))
     }
 }
 
 /// The listening half, for the control loop's WaitSet.
-pub fn wake_listener(node: &Node<ipc::Service>, robot: &str) -> Result<Listener<ipc::Service>, PortError> {
+pub fn wake_listener(
+    node: &Node<ipc::Service>,
+    robot: &str,
+) -> Result<Listener<ipc::Service>, PortError> {
     let (_, l) = event(node, robot, Event::Wake, false, true)?;
     Ok(l.expect("asked for a listener"))
 }

@@ -48,7 +48,9 @@ pub struct RobotNodes {
 
 impl std::fmt::Debug for RobotNodes {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("RobotNodes").field("robot", &self.robot).finish_non_exhaustive()
+        f.debug_struct("RobotNodes")
+            .field("robot", &self.robot)
+            .finish_non_exhaustive()
     }
 }
 
@@ -105,7 +107,10 @@ impl RobotNodes {
         send(&self.range, f.range, "range")?;
         send(&self.load, f.load, "load")?;
         send(&self.status, f.status, "status")?;
-        self.tick.notify().map(|_| ()).map_err(|e| io_err(format!("{} tick", self.robot), e))
+        self.tick
+            .notify()
+            .map(|_| ())
+            .map_err(|e| io_err(format!("{} tick", self.robot), e))
     }
 
     /// The latest command of each motor and the latest answer.

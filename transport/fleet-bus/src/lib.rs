@@ -66,13 +66,22 @@ pub enum BusError {
 }
 
 fn list(v: &[String]) -> String {
-    format!("[{}]", v.iter().map(|e| format!("{e:?}")).collect::<Vec<_>>().join(","))
+    format!(
+        "[{}]",
+        v.iter()
+            .map(|e| format!("{e:?}"))
+            .collect::<Vec<_>>()
+            .join(",")
+    )
 }
 
 /// The zenoh configuration of a role. `lease_ms` is the link lease (2000 for the fleet).
 pub fn config(role: &Role, lease_ms: u64) -> Result<Config, BusError> {
     let mut c = Config::default();
-    let mut set = |k: &str, v: &str| c.insert_json5(k, v).map_err(|e| BusError::Config(format!("{k} = {v}: {e}")));
+    let mut set = |k: &str, v: &str| {
+        c.insert_json5(k, v)
+            .map_err(|e| BusError::Config(format!("{k} = {v}: {e}")))
+    };
     let (mode, listen, connect): (&str, Vec<String>, Vec<String>) = match role {
         Role::Hub { listen } => ("peer", listen.clone(), vec![]),
         Role::Member { connect } => ("peer", vec!["tcp/127.0.0.1:0".into()], connect.clone()),
@@ -85,7 +94,10 @@ pub fn config(role: &Role, lease_ms: u64) -> Result<Config, BusError> {
     set("scouting/delay", "0")?;
     set("listen/endpoints", &list(&listen))?;
     set("connect/endpoints", &list(&connect))?;
-    set("connect/retry", "{ period_init_ms: 50, period_max_ms: 500, period_increase_factor: 2 }")?;
+    set(
+        "connect/retry",
+        "{ period_init_ms: 50, period_max_ms: 500, period_increase_factor: 2 }",
+    )?;
     set("transport/link/tx/lease", &lease_ms.to_string())?;
     set("transport/link/tx/keep_alive", "4")?;
     set("queries_default_timeout", "3000")?;
@@ -95,7 +107,10 @@ pub fn config(role: &Role, lease_ms: u64) -> Result<Config, BusError> {
 /// Opens a session in `role`.
 pub fn open(role: &Role, lease_ms: u64) -> Result<Session, BusError> {
     let cfg = config(role, lease_ms)?;
-    zenoh::open(cfg).wait().map_err(|e| BusError::Open { role: format!("{role:?}"), reason: e.to_string() })
+    zenoh::open(cfg).wait().map_err(|e| BusError::Open {
+        role: format!("{role:?}"),
+        reason: e.to_string(),
+    })
 }
 
 /// The fleet's link lease, ms: a frozen peer's liveliness token goes after about this.
@@ -108,11 +123,22 @@ mod tests {
     #[test]
     fn every_role_makes_a_valid_configuration() {
         for role in [
-            Role::Hub { listen: vec!["tcp/127.0.0.1:17447".into()] },
-            Role::Member { connect: vec!["tcp/127.0.0.1:17447".into()] },
-            Role::Client { connect: vec!["tcp/127.0.0.1:17447".into()] },
-            Role::Router { listen: vec!["tcp/127.0.0.1:17448".into()] },
-            Role::Remote { listen: vec!["tcp/10.9.0.2:0".into()], connect: vec!["tcp/10.9.0.1:7447".into()] },
+            Role::Hub {
+                listen: vec!["tcp/127.0.0.1:17447".into()],
+            },
+            Role::Member {
+                connect: vec!["tcp/127.0.0.1:17447".into()],
+            },
+            Role::Client {
+                connect: vec!["tcp/127.0.0.1:17447".into()],
+            },
+            Role::Router {
+                listen: vec!["tcp/127.0.0.1:17448".into()],
+            },
+            Role::Remote {
+                listen: vec!["tcp/10.9.0.2:0".into()],
+                connect: vec!["tcp/10.9.0.1:7447".into()],
+            },
         ] {
             config(&role, LEASE_MS).unwrap_or_else(|e| panic!("{role:?}: {e}"));
         }

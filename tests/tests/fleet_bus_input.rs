@@ -1,0 +1,271 @@
+//! A running fleet and the zenoh clients around it: any client may ask the master
+//! for the fleet's status (here the Python `eclipse-zenoh` package), and messages on
+//! the fleet's keys with a wrong hash, an unknown robot, a stale sequence or garbage
+//! bytes — sent from a separate zenoh session — are refused, counted, logged, and
+//! change nothing.
+
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use manyhands_fleet_bus::zenoh::{Session, Wait};
+use manyhands_fleet_bus::{LEASE_MS, Role, open};
+use manyhands_shared::keys::FleetKeys;
+use manyhands_shared::program::ProgramHash;
+use manyhands_shared::protocol::{
+    Decision, DecisionKind, Heartbeat, Kind, RefusedCounts, Report, ReportKind, encode,
+};
+use manyhands_tests::{
+    ChildGuard, assert_clean, bin, fleet_lock, free_port, python, python_script, read_json, run,
+    run_id, wait_for,
+};
+
+/// A fleet running `task` in lockstep paced to `rtf` (slow enough to talk to), in a
+/// temp dir.
+struct Running {
+    child: ChildGuard,
+    run: String,
+    endpoint: String,
+    out: PathBuf,
+    _dir: tempfile::TempDir,
+}
+
+fn start(task: &str, name: &str, rtf: &str) -> Running {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("run");
+    let run = run_id(name);
+    let port = free_port();
+    let child = ChildGuard::spawn(
+        Command::new(bin("fleet"))
+            .args([
+                "run",
+                task,
+                "--json",
+                "--pace",
+                rtf,
+                "--timeout-s",
+                "120",
+                "--run-id",
+                &run,
+                "--port",
+                &port.to_string(),
+            ])
+            .arg("--out")
+            .arg(&out)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()),
+    );
+    Running {
+        child,
+        run,
+        endpoint: format!("tcp/127.0.0.1:{port}"),
+        out,
+        _dir: dir,
+    }
+}
+
+impl Running {
+    /// Waits for the run to end; returns its result.
+    fn finish(&mut self) -> serde_json::Value {
+        let status = self.child.wait_timeout(Duration::from_secs(150));
+        let result = read_json(&self.out.join("result.json"));
+        assert!(status.success(), "the run succeeds: {result:#}");
+        assert_clean(&self.run);
+        result
+    }
+}
+
+fn status(s: &Session, keys: &FleetKeys) -> Option<serde_json::Value> {
+    let replies = s
+        .get(keys.status())
+        .timeout(Duration::from_secs(2))
+        .wait()
+        .ok()?;
+    let reply = replies.recv().ok()?;
+    let sample = reply.result().ok()?;
+    serde_json::from_slice(&sample.payload().to_bytes()).ok()
+}
+
+#[test]
+fn python_zenoh_client_reads_the_fleet_status() {
+    let _guard = fleet_lock();
+    let mut fleet = start("task3", "pystatus", "2");
+    let o = run(
+        Command::new(python())
+            .arg(python_script("query_status.py"))
+            .args([&fleet.endpoint, &fleet.run, "60"]),
+        Duration::from_secs(90),
+    );
+    o.assert_success();
+    let v: serde_json::Value =
+        serde_json::from_str(o.stdout.trim()).expect("the script prints the status JSON");
+    assert_eq!(v["fleet"], fleet.run.as_str());
+    assert_eq!(v["task"], "task3");
+    assert_eq!(v["status"]["phase"], "running");
+    let robots = v["robots"].as_array().expect("robots");
+    let ids: Vec<&str> = robots
+        .iter()
+        .map(|r| r["id"].as_str().expect("id"))
+        .collect();
+    assert_eq!(ids, ["lift-1", "lift-2"]);
+    for r in robots {
+        assert_eq!(r["type"], "lift");
+        assert_eq!(r["health"], "ok", "{r}");
+        assert!(
+            r["last_heartbeat_s"].as_f64().is_some_and(|s| s < 2.0),
+            "recent heartbeat: {r}"
+        );
+    }
+    assert!(
+        v["program"].as_str().is_some_and(|h| h.len() == 64),
+        "the program hash is given"
+    );
+    let result = fleet.finish();
+    assert_eq!(result["success"], true);
+}
+
+#[test]
+fn bad_messages_on_the_fleet_keys_are_refused_counted_and_change_nothing() {
+    let _guard = fleet_lock();
+    let mut fleet = start("task3", "badmsg", "2");
+    let keys = FleetKeys::new(&fleet.run);
+    let s = wait_for(
+        Duration::from_secs(30),
+        "a zenoh session to the master",
+        || {
+            open(
+                &Role::Client {
+                    connect: vec![fleet.endpoint.clone()],
+                },
+                LEASE_MS,
+            )
+            .ok()
+        },
+    );
+    let running = wait_for(Duration::from_secs(60), "the fleet to run", || {
+        status(&s, &keys).filter(|v| v["status"]["phase"] == "running")
+    });
+    let hash = ProgramHash::from_hex(running["program"].as_str().expect("hash")).expect("hex hash");
+    let other = ProgramHash([7; 32]);
+    let put = |key: String, bytes: Vec<u8>| s.put(key, bytes).wait().expect("put");
+    let report = |program: ProgramHash, robot: &str, incarnation: u64| Report {
+        program,
+        robot: robot.into(),
+        incarnation,
+        seq: 1,
+        tick: 0,
+        time_ns: 0,
+        kind: ReportKind::Fault {
+            slot: Some(0),
+            state: Some(0),
+            reason: "forged".into(),
+        },
+    };
+
+    // To the master: garbage, another program's report, an unknown robot, a stale
+    // report (an incarnation older than lift-1's), a garbage heartbeat.
+    put(keys.report("lift-1"), b"\x00\xffnot a message".to_vec());
+    put(
+        keys.report("lift-1"),
+        encode(Kind::Report, &report(other, "lift-1", u64::MAX)),
+    );
+    put(
+        keys.report("ghost-7"),
+        encode(Kind::Report, &report(hash, "ghost-7", u64::MAX)),
+    );
+    put(
+        keys.report("lift-1"),
+        encode(Kind::Report, &report(hash, "lift-1", 1)),
+    );
+    put(keys.heartbeat("lift-1"), b"MHH\x01\xff\xff".to_vec());
+    let hb = Heartbeat {
+        program: other,
+        robot: "lift-2".into(),
+        incarnation: 1,
+        decision_seq: 0,
+        tick: 0,
+        holding: true,
+        refused: RefusedCounts::default(),
+    };
+    put(keys.heartbeat("lift-2"), encode(Kind::Heartbeat, &hb));
+    // To the agents: garbage, another program's stop, a stale hold.
+    put(keys.decision(), vec![0x4d, 0x48]);
+    let stop = Decision {
+        program: other,
+        epoch: 9,
+        seq: u64::MAX,
+        in_reply_to: None,
+        kind: DecisionKind::Stop {
+            reason: "forged".into(),
+            completed: false,
+        },
+    };
+    put(keys.decision(), encode(Kind::Decision, &stop));
+    let hold = Decision {
+        program: hash,
+        epoch: 1,
+        seq: 1,
+        in_reply_to: None,
+        kind: DecisionKind::Hold {
+            reason: "forged".into(),
+        },
+    };
+    put(keys.decision(), encode(Kind::Decision, &hold));
+
+    let counted = wait_for(
+        Duration::from_secs(30),
+        "the refusals to be counted",
+        || {
+            let v = status(&s, &keys)?;
+            let m = &v["refused"];
+            let master_ok = m["garbage"].as_u64()? >= 2
+                && m["wrong_hash"].as_u64()? >= 2
+                && m["unknown_robot"].as_u64()? >= 1
+                && m["stale"].as_u64()? >= 1;
+            let agents_ok = v["robots"].as_array()?.iter().all(|r| {
+                let a = &r["refused"];
+                a["garbage"].as_u64() >= Some(1)
+                    && a["foreign"].as_u64() >= Some(1)
+                    && a["stale"].as_u64() >= Some(1)
+            });
+            (master_ok && agents_ok).then_some(v)
+        },
+    );
+    // Every robot is still healthy and nobody was held by the forged messages.
+    for r in counted["robots"].as_array().expect("robots") {
+        assert_ne!(r["health"], "lost", "{r}");
+    }
+    let _ = s.close().wait();
+    let out = fleet.out.clone();
+    let result = fleet.finish();
+    assert_eq!(result["success"], true);
+    assert_eq!(
+        result["holds"].as_array().map(Vec::len),
+        Some(0),
+        "the forged hold was not taken: {:#}",
+        result["holds"]
+    );
+    assert_eq!(
+        result["faults"].as_array().map(Vec::len),
+        Some(0),
+        "the forged fault was not taken"
+    );
+    let master_log = std::fs::read_to_string(out.join("logs/master.log")).expect("master log");
+    for line in [
+        "refused a malformed message",
+        "refused a report for another program",
+        "refused a report from an unknown robot",
+        "refused a stale report",
+    ] {
+        assert!(master_log.contains(line), "the master logs {line:?}");
+    }
+    let agent_log = std::fs::read_to_string(out.join("logs/agent-lift-1.log")).expect("agent log");
+    for line in [
+        "ignored a malformed message",
+        "ignored a decision for another program",
+        "ignored a stale decision",
+    ] {
+        assert!(agent_log.contains(line), "the agent logs {line:?}");
+    }
+}
