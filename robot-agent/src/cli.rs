@@ -224,6 +224,8 @@ fn serve(
 }
 
 fn run_script(a: ScriptArgs) -> Result<ExitCode> {
+    manyhands_shared::keys::check_name("--run-id", &a.run_id).map_err(anyhow::Error::msg)?;
+    let _cleanup = manyhands_basic_nodes::config::RunCleanup::new(&a.run_id);
     let stop = Arc::new(AtomicBool::new(false));
     crate::signals::install(stop.clone())?;
     let text = std::fs::read_to_string(&a.states)
