@@ -4,8 +4,11 @@
 
 pub mod cli;
 pub mod inproc;
+pub mod manifest;
 pub mod paper;
 pub mod procs;
 pub mod progress;
+pub mod proxy;
 pub mod result;
 pub mod run;
+pub mod supervisor;

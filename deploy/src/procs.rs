@@ -36,6 +36,19 @@ impl Proc {
         log: &Path,
         env: &[(&str, &str)],
     ) -> anyhow::Result<Proc> {
+        Proc::spawn_in(name, program, args, log, env, None)
+    }
+
+    /// Starts `program args` inside network namespace `netns` when given (`ip netns
+    /// exec` becomes the program: same process id, signals reach it).
+    pub fn spawn_in(
+        name: &str,
+        program: &str,
+        args: &[String],
+        log: &Path,
+        env: &[(&str, &str)],
+        netns: Option<&str>,
+    ) -> anyhow::Result<Proc> {
         let exe = bin_dir().join(program);
         let out = std::fs::OpenOptions::new()
             .create(true)
@@ -43,7 +56,14 @@ impl Proc {
             .open(log)
             .map_err(|e| anyhow::anyhow!("{}: {e}", log.display()))?;
         let err = out.try_clone()?;
-        let mut cmd = Command::new(&exe);
+        let mut cmd = match netns {
+            Some(ns) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns]).arg(&exe);
+                c
+            }
+            None => Command::new(&exe),
+        };
         cmd.args(args).stdin(Stdio::null()).stdout(out).stderr(err);
         for (k, v) in env {
             cmd.env(k, v);

@@ -43,6 +43,12 @@ pub struct FromJournal {
     pub records: usize,
     /// Whether the record sequence has no gaps and no duplicates.
     pub sequence_ok: bool,
+    /// Whether a torn last record was dropped.
+    pub torn: bool,
+    /// Master incarnations that opened the journal.
+    pub masters: usize,
+    /// When each robot began and stopped holding: `{robot, holding, tick, reason}`.
+    pub holding: Vec<Value>,
 }
 
 /// Reads the run's journal against its program.
@@ -53,6 +59,7 @@ pub fn from_journal(path: &Path, program: &FleetProgram) -> anyhow::Result<FromJ
     let wall = |e: &Entry| (e.wall_ns.saturating_sub(t0)) as f64 / 1e9;
     let mut out = FromJournal {
         records: entries.len(),
+        torn: c.torn,
         ..FromJournal::default()
     };
     out.sequence_ok = entries
@@ -93,6 +100,9 @@ pub fn from_journal(path: &Path, program: &FleetProgram) -> anyhow::Result<FromJ
                     end_s: None,
                     authorized_wall_s: auth_at.get(&(*slot, *state)).copied(),
                 }),
+                ReportKind::Holding { holding, reason } => out.holding.push(json!({
+                    "robot": r.robot, "holding": holding, "tick": r.tick, "time_s": r.time_ns as f64 / 1e9, "reason": reason, "wall_s": wall(e),
+                })),
                 ReportKind::StateCompleted { slot, state } => {
                     let n = name(*slot, *state);
                     if let Some(s) = out.states.iter_mut().rev().find(|s| s.slot == *slot && s.state == n && s.end_s.is_none()) {
@@ -102,6 +112,7 @@ pub fn from_journal(path: &Path, program: &FleetProgram) -> anyhow::Result<FromJ
                 _ => {}
             },
             Event::Fault { reason, .. } => out.faults.push(reason.clone()),
+            Event::Opened { .. } => out.masters += 1,
             Event::Closed { completed, reason } => out.closed = Some((*completed, reason.clone())),
             _ => {}
         }

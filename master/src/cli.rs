@@ -135,9 +135,11 @@ fn run_master(a: RunArgs) -> Result<ExitCode> {
             recovery_timeout: Duration::from_secs(120),
         },
     };
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    manyhands_telemetry::signals::install(stop.clone()).map_err(anyhow::Error::msg)?;
     let mut m = Master::start(cfg)?;
-    tracing::info!(fleet = %a.fleet, "master running");
-    let (completed, reason) = m.run(Duration::from_secs_f64(a.linger_s))?;
+    tracing::info!(run = %a.fleet, "master running");
+    let (completed, reason) = m.run_until(Duration::from_secs_f64(a.linger_s), &stop)?;
     println!(
         "{}",
         serde_json::json!({"completed": completed, "reason": reason})

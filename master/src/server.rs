@@ -449,8 +449,24 @@ impl Master {
 
     /// Runs until the run is over; then keeps answering status for `linger`.
     pub fn run(&mut self, linger: Duration) -> anyhow::Result<(bool, String)> {
+        self.run_until(linger, &std::sync::atomic::AtomicBool::new(false))
+    }
+
+    /// Runs until the run is over or `stop` is set (SIGTERM: `fleet down`); a stop
+    /// ends the run cleanly — every robot told to stop and hold, the journal closed.
+    pub fn run_until(
+        &mut self,
+        linger: Duration,
+        stop: &std::sync::atomic::AtomicBool,
+    ) -> anyhow::Result<(bool, String)> {
         let mut done_at: Option<Instant> = None;
         loop {
+            if stop.load(std::sync::atomic::Ordering::Relaxed)
+                && !matches!(self.phase, Phase::Done { .. })
+            {
+                tracing::info!("stop requested: ending the run");
+                self.finish(false, "stopped by the operator (SIGTERM)".into())?;
+            }
             match self.rx.recv_timeout(Duration::from_millis(10)) {
                 Ok(m) => self.handle(m)?,
                 Err(RecvTimeoutError::Timeout) => {}
@@ -616,6 +632,8 @@ impl Master {
                 }
             }
             ReportKind::CaughtUp { slot } => crate::recovery::on_caught_up(self, &r.robot, *slot)?,
+            // Journaled above; the timeline and the fault checks read it.
+            ReportKind::Holding { .. } => {}
             ReportKind::Fault { reason, .. } => {
                 let reason = format!("{} reported: {reason}", r.robot);
                 self.faults.push(reason.clone());

@@ -111,6 +111,9 @@ pub struct StateRun {
     baseline: Option<Baseline>,
     /// For `stalled` events: the value the sensor is staying near, and since when.
     still: Option<(f64, u64)>,
+    /// A resumed step's clock restarts at its first tick (its baseline's time is
+    /// from before the outage).
+    reclock: bool,
     done: bool,
 }
 
@@ -127,6 +130,7 @@ impl StateRun {
             step: 0,
             baseline: None,
             still: None,
+            reclock: false,
             done: false,
         }
     }
@@ -145,7 +149,19 @@ impl StateRun {
             step: step.min(n),
             baseline,
             still: None,
+            reclock: true,
             done: step >= n,
+        }
+    }
+
+    /// Stops the state's clocks for `dt_ns` (the robot was held): step timeouts,
+    /// `timeout` and `stalled` events count working time only.
+    pub fn pause(&mut self, dt_ns: u64) {
+        if let Some(b) = self.baseline.as_mut() {
+            b.time_ns += dt_ns;
+        }
+        if let Some((_, since)) = self.still.as_mut() {
+            *since += dt_ns;
         }
     }
 
@@ -331,6 +347,12 @@ impl StateRun {
         if self.done || self.step >= self.state.steps.len() {
             self.done = true;
             return (StateRun::hold(stamp), Progress::StateDone);
+        }
+        if self.reclock {
+            self.reclock = false;
+            if let Some(b) = self.baseline.as_mut() {
+                b.time_ns = f.stamp().time_ns;
+            }
         }
         let base = *self.baseline.get_or_insert_with(|| Baseline::of(f));
         let step = self.state.steps[self.step].clone();

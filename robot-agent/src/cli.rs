@@ -102,7 +102,7 @@ fn run_agent(a: RunArgs) -> Result<ExitCode> {
     manyhands_shared::keys::check_name("--robot", &a.robot).map_err(anyhow::Error::msg)?;
     let _cleanup = manyhands_basic_nodes::config::RunCleanup::new(&a.run_id);
     let shared = Arc::new(Shared::default());
-    crate::signals::install(shared.stop.clone())?;
+    manyhands_telemetry::signals::install(shared.stop.clone()).map_err(anyhow::Error::msg)?;
     let fleet = a.fleet.clone().unwrap_or_else(|| a.run_id.clone());
     let keys = FleetKeys::new(&fleet);
     let role = match &a.listen {
@@ -219,7 +219,8 @@ fn serve(
             completed: true, ..
         }
         | Ending::Interrupted => ExitCode::SUCCESS,
-        Ending::Stopped { .. } => ExitCode::from(2),
+        // Told to stop by the master, completed or not: the agent did its part.
+        Ending::Stopped { .. } => ExitCode::SUCCESS,
     })
 }
 
@@ -227,7 +228,7 @@ fn run_script(a: ScriptArgs) -> Result<ExitCode> {
     manyhands_shared::keys::check_name("--run-id", &a.run_id).map_err(anyhow::Error::msg)?;
     let _cleanup = manyhands_basic_nodes::config::RunCleanup::new(&a.run_id);
     let stop = Arc::new(AtomicBool::new(false));
-    crate::signals::install(stop.clone())?;
+    manyhands_telemetry::signals::install(stop.clone()).map_err(anyhow::Error::msg)?;
     let text = std::fs::read_to_string(&a.states)
         .with_context(|| format!("cannot read {}", a.states.display()))?;
     let states: Vec<RobotState> = serde_json::from_str(&text)

@@ -99,6 +99,8 @@ pub struct Control {
     answered_tick: Option<u64>,
     last_stamp: manyhands_basic_nodes::payload::Stamp,
     refused: RefusedCounts,
+    /// Whether the last `Holding` report said holding.
+    reported_holding: bool,
     ending: Option<Ending>,
 }
 
@@ -134,6 +136,7 @@ impl Control {
             answered_tick: None,
             last_stamp: Default::default(),
             refused: RefusedCounts::default(),
+            reported_holding: false,
             ending: None,
         }
     }
@@ -301,7 +304,28 @@ impl Control {
         frame: &SensorFrame,
     ) -> (manyhands_basic_nodes::payload::CommandFrame, Answer) {
         let stamp = frame.stamp();
+        let dt_ns = stamp.time_ns.saturating_sub(self.last_stamp.time_ns);
         self.last_stamp = stamp;
+        // Say when the robot begins or stops holding, once the run has started.
+        let holding = self.holding();
+        // A held state's clocks stand still: its timeouts count working time only.
+        if holding && let Some(a) = self.active.as_mut() {
+            a.run.pause(dt_ns);
+            if let Some(t) = a.start_at_ns.as_mut() {
+                *t += dt_ns;
+            }
+        }
+        if self.ready && holding != self.reported_holding {
+            self.reported_holding = holding;
+            let reason = match (holding, self.held, self.master_ok()) {
+                (false, _, _) => String::new(),
+                (true, true, _) => "master hold".to_string(),
+                (true, false, false) => "master lost".to_string(),
+                (true, false, true) => "not ready".to_string(),
+            };
+            tracing::info!(run = %self.hash.short(), robot = %self.robot, holding, %reason, tick = stamp.tick, "holding");
+            self.report(bus, ReportKind::Holding { holding, reason });
+        }
         let mut cmd = StateRun::hold(stamp);
         if !self.holding()
             && let Some(mut a) = self.active.take()

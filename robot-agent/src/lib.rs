@@ -10,4 +10,3 @@ pub mod bus;
 pub mod cli;
 pub mod control;
 pub mod script;
-pub mod signals;

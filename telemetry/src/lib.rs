@@ -11,6 +11,8 @@
 //! agree: every event and span about the fleet carries [`RUN`], and where they apply
 //! [`ROBOT`], [`STATE`] and [`SEQ`].
 
+pub mod signals;
+
 use std::io::IsTerminal;
 use std::path::PathBuf;
 

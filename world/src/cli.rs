@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
@@ -87,27 +87,6 @@ enum Command {
     Run(RunArgs),
 }
 
-fn install_stop(stop: &Arc<AtomicBool>) -> Result<()> {
-    use nix::sys::signal::{SaFlags, SigAction, SigHandler, SigSet, Signal, sigaction};
-    static STOP: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
-    let _ = STOP.set(stop.clone());
-    extern "C" fn on_signal(_: i32) {
-        if let Some(s) = STOP.get() {
-            s.store(true, Ordering::Relaxed);
-        }
-    }
-    let action = SigAction::new(
-        SigHandler::Handler(on_signal),
-        SaFlags::empty(),
-        SigSet::empty(),
-    );
-    for sig in [Signal::SIGTERM, Signal::SIGINT] {
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        unsafe { sigaction(sig, &action) }.context("cannot install signal handlers")?;
-    }
-    Ok(())
-}
-
 fn run_world(a: RunArgs) -> Result<ExitCode> {
     manyhands_shared::keys::check_name("--run-id", &a.run_id).map_err(anyhow::Error::msg)?;
     let _cleanup = manyhands_basic_nodes::config::RunCleanup::new(&a.run_id);
@@ -134,7 +113,7 @@ fn run_world(a: RunArgs) -> Result<ExitCode> {
         .with_context(|| format!("cannot create {}", a.out.display()))?;
     let mut world = World::new(scene, &catalog, a.seed, a.noise)?;
     let stop = Arc::new(AtomicBool::new(false));
-    install_stop(&stop)?;
+    manyhands_telemetry::signals::install(stop.clone()).map_err(anyhow::Error::msg)?;
     let clock = match a.clock {
         ClockArg::Lockstep => Clock::Lockstep,
         ClockArg::Paced => Clock::Paced { rtf: a.rtf },

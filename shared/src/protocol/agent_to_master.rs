@@ -51,6 +51,14 @@ pub enum ReportKind {
         /// Slot.
         slot: u16,
     },
+    /// The robot began or stopped holding (base stopped, grip and lift kept), from
+    /// the report's tick on.
+    Holding {
+        /// Holding now.
+        holding: bool,
+        /// Why (`master hold`, `master lost`), empty when it stops.
+        reason: String,
+    },
     /// Something failed: a step timed out, the robot's motors were found held.
     Fault {
         /// Slot.

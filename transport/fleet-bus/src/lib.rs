@@ -3,8 +3,8 @@
 //! One configuration builder for every process that speaks on the fleet bus, so they
 //! all agree: peer mode with multicast scouting off (it fails in sandboxes and on
 //! many networks), explicit endpoints (never `0.0.0.0` unless asked), a 2 s link
-//! lease so a frozen peer's liveliness token goes within about two seconds, and
-//! bounded connection retries. On one host the master listens and everyone connects
+//! lease so a frozen peer's liveliness token goes within about two seconds, no
+//! gossip (a star around the hub, not a mesh), and bounded connection retries. On one host the master listens and everyone connects
 //! to it; across hosts every process connects to a router (a `zenohd`, or the master
 //! started in router mode).
 //!
@@ -23,8 +23,8 @@ pub enum Role {
         /// Endpoints, e.g. `tcp/127.0.0.1:7447`.
         listen: Vec<String>,
     },
-    /// Connect to these endpoints; listen only on an ephemeral loopback port (so peers
-    /// gossiped to each other can link up without exposing anything).
+    /// Connect to these endpoints and listen on none: a member's one link is to the
+    /// hub (or to the link the launcher puts in between to cut it on purpose).
     Member {
         /// Endpoints to connect to.
         connect: Vec<String>,
@@ -84,7 +84,7 @@ pub fn config(role: &Role, lease_ms: u64) -> Result<Config, BusError> {
     };
     let (mode, listen, connect): (&str, Vec<String>, Vec<String>) = match role {
         Role::Hub { listen } => ("peer", listen.clone(), vec![]),
-        Role::Member { connect } => ("peer", vec!["tcp/127.0.0.1:0".into()], connect.clone()),
+        Role::Member { connect } => ("peer", vec![], connect.clone()),
         Role::Client { connect } => ("client", vec![], connect.clone()),
         Role::Router { listen } => ("router", listen.clone(), vec![]),
         Role::Remote { listen, connect } => ("peer", listen.clone(), connect.clone()),
@@ -92,6 +92,9 @@ pub fn config(role: &Role, lease_ms: u64) -> Result<Config, BusError> {
     set("mode", &format!("{mode:?}"))?;
     set("scouting/multicast/enabled", "false")?;
     set("scouting/delay", "0")?;
+    // A star, not a mesh: every process links to the hub (or router) only, so the
+    // master sees each robot's one link, and cutting it cuts the robot off.
+    set("scouting/gossip/enabled", "false")?;
     set("listen/endpoints", &list(&listen))?;
     set("connect/endpoints", &list(&connect))?;
     set(

@@ -1,4 +1,5 @@
-//! SIGTERM/SIGINT as a flag the loops check (iceoryx2's own handling is disabled).
+//! SIGTERM and SIGINT as a flag the loops check (iceoryx2's own handling is
+//! disabled everywhere), the same in every process.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -11,8 +12,8 @@ extern "C" fn on_signal(_: i32) {
     }
 }
 
-/// Sets `flag` on SIGTERM or SIGINT.
-pub fn install(flag: Arc<AtomicBool>) -> anyhow::Result<()> {
+/// Sets `flag` on SIGTERM or SIGINT. The first flag installed is the one set.
+pub fn install(flag: Arc<AtomicBool>) -> Result<(), String> {
     use nix::sys::signal::{SaFlags, SigAction, SigHandler, SigSet, Signal, sigaction};
     let _ = FLAG.set(flag);
     let action = SigAction::new(
@@ -22,7 +23,8 @@ pub fn install(flag: Arc<AtomicBool>) -> anyhow::Result<()> {
     );
     for sig in [Signal::SIGTERM, Signal::SIGINT] {
         // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        unsafe { sigaction(sig, &action) }?;
+        unsafe { sigaction(sig, &action) }
+            .map_err(|e| format!("cannot install a {sig} handler: {e}"))?;
     }
     Ok(())
 }

@@ -1,0 +1,282 @@
+//! `fleet run TASK`: a task end to end as separate processes on this machine, once
+//! or as seeded, perturbed trials; the README's main command.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Result, bail};
+use serde_json::{Value, json};
+
+use crate::manifest::{Manifest, Restart, RestartWhen};
+use crate::progress::Progress;
+use crate::run::{Trial, prepare, run_trial};
+
+/// Arguments of `fleet run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// task1 … task4, or a directory with glove.csv, frames.csv and states.toml.
+    task: String,
+    /// Seed of the synthesised demonstration (and of the world's sensor noise).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Run this many seeded trials, each with the placement perturbed (±2 cm, ±3°)
+    /// and its own sensor noise, and report the success ratio.
+    #[arg(long)]
+    trials: Option<u64>,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+    /// The run directory (default: runs/<task>-<seed>, made unique).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The scene: task1 … task4 or a scene file (default: the paper task's, or the
+    /// demonstration directory's scene.toml).
+    #[arg(long)]
+    scene: Option<String>,
+    /// The robot catalog (default: the paper's Table 2).
+    #[arg(long)]
+    catalog: Option<PathBuf>,
+    /// Add the scene's spare robots (a lost robot's work can move to them).
+    #[arg(long)]
+    spares: bool,
+    /// What the master does when a robot is lost.
+    #[arg(long, default_value = "recover", value_parser = ["recover", "reassign", "restart", "abort"])]
+    on_loss: String,
+    /// Restart crashed agents (and the master) up to this many times each.
+    #[arg(long, default_value_t = 0)]
+    restarts: u32,
+    /// Run in real time at this factor instead of lockstep.
+    #[arg(long)]
+    realtime: Option<f64>,
+    /// Stay deterministic (lockstep) but run no faster than this real-time factor.
+    #[arg(long, conflicts_with = "realtime")]
+    pace: Option<f64>,
+    /// Longest wall time of one trial, seconds.
+    #[arg(long, default_value_t = 300.0)]
+    timeout_s: f64,
+    /// The run's id (zenoh keys, iceoryx2 prefix); generated when absent. Trials
+    /// append `-K`.
+    #[arg(long)]
+    run_id: Option<String>,
+    /// The master's port on 127.0.0.1 (a free one when absent). Trial K uses PORT+K.
+    #[arg(long)]
+    port: Option<u16>,
+}
+
+/// A run directory: the given one must not hold an earlier run (its journal would be
+/// resumed); the default one is made unique.
+pub fn run_dir(out: Option<PathBuf>, task: &str, seed: u64) -> Result<PathBuf> {
+    if let Some(dir) = out {
+        if dir.join("journal.mhj").exists() || dir.join("trial-0").exists() {
+            bail!(
+                "{} holds an earlier run; give another --out or remove it",
+                dir.display()
+            );
+        }
+        return Ok(dir);
+    }
+    let name = Path::new(task)
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| task.to_string());
+    let base = PathBuf::from("runs").join(format!("{name}-{seed}"));
+    let mut dir = base.clone();
+    let mut n = 1;
+    while dir.exists() {
+        n += 1;
+        dir = PathBuf::from(format!("{}.{n}", base.display()));
+    }
+    Ok(dir)
+}
+
+/// Points `runs/current` at `dir`, for `fleet status` and friends.
+pub fn mark_current(dir: &Path) {
+    let link = PathBuf::from("runs").join("current");
+    if std::fs::create_dir_all("runs").is_ok()
+        && let Ok(abs) = std::fs::canonicalize(dir)
+    {
+        let _ = std::fs::remove_file(&link);
+        let _ = std::os::unix::fs::symlink(abs, &link);
+    }
+}
+
+fn manifest_of(a: &RunArgs) -> Result<Manifest> {
+    let mut m = Manifest::for_task("task1", &[]);
+    m.task = None;
+    match a.task.parse::<manyhands_shared::PaperTask>() {
+        Ok(_) => m.task = Some(a.task.clone()),
+        Err(_) => {
+            let d = PathBuf::from(&a.task);
+            if !d.is_dir() {
+                bail!(
+                    "{}: not a paper task (task1 … task4) and not a demonstration directory",
+                    a.task
+                );
+            }
+            m.demo = Some(d);
+        }
+    }
+    m.seed = a.seed;
+    m.scene = a.scene.clone();
+    m.catalog = a.catalog.clone();
+    m.on_loss = a.on_loss.clone();
+    if let Some(r) = a.realtime {
+        m.clock = "realtime".into();
+        m.rtf = r;
+    } else if let Some(r) = a.pace {
+        m.clock = "paced".into();
+        m.rtf = r;
+    }
+    if let Some(p) = a.port {
+        m.master.port = p;
+    }
+    if a.restarts > 0 {
+        m.master.restart = Restart {
+            policy: RestartWhen::OnFailure,
+            max: a.restarts,
+            backoff_ms: 300,
+        };
+    }
+    m.check().map_err(anyhow::Error::msg)?;
+    Ok(m)
+}
+
+/// Runs `fleet run`.
+pub fn run(a: RunArgs) -> Result<ExitCode> {
+    if let Some(id) = &a.run_id {
+        manyhands_shared::keys::check_name("--run-id", id).map_err(anyhow::Error::msg)?;
+    }
+    let dir = run_dir(a.out.clone(), &a.task, a.seed)?;
+    let mut manifest = manifest_of(&a)?;
+    let restart = if a.restarts > 0 {
+        Restart {
+            policy: RestartWhen::OnFailure,
+            max: a.restarts,
+            backoff_ms: 200,
+        }
+    } else {
+        Restart::default()
+    };
+    manifest.robot.clear();
+    let mut prepared = prepare(manifest, &dir, a.spares)?;
+    for r in &mut prepared.manifest.robot {
+        r.restart = restart;
+    }
+    mark_current(&dir);
+    let timeout = Duration::from_secs_f64(a.timeout_s);
+    let Some(trials) = a.trials else {
+        let trial = Trial {
+            out: dir.clone(),
+            perturb: None,
+            run_id: a.run_id.clone(),
+            timeout,
+        };
+        let o = run_trial(&prepared, &trial, |_| Ok(()))?;
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&o.result)?);
+        } else {
+            print_result(&o.result, &dir);
+        }
+        return Ok(if o.success {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::FAILURE
+        });
+    };
+    let mut progress = Progress::new(&a.task, trials);
+    let mut rows = Vec::new();
+    let mut ok = 0;
+    for k in 0..trials {
+        let mut p = prepared.clone();
+        if let Some(port) = a.port {
+            p.manifest.master.port = port.saturating_add(k as u16);
+        }
+        let trial = Trial {
+            out: dir.join(format!("trial-{k}")),
+            perturb: Some(k),
+            run_id: a.run_id.as_ref().map(|r| format!("{r}-{k}")),
+            timeout,
+        };
+        let (success, note) = match run_trial(&p, &trial, |_| Ok(())) {
+            Ok(o) => (
+                o.success,
+                o.result["closed_reason"].as_str().unwrap_or("").to_string(),
+            ),
+            Err(e) => (false, format!("{e:#}")),
+        };
+        ok += u64::from(success);
+        if !success {
+            progress.println(&format!(
+                "trial {k} failed: {note} (see {})",
+                trial.out.display()
+            ));
+        }
+        progress.step(&format!("{ok} succeeded"));
+        rows.push(json!({"trial": k, "success": success, "dir": trial.out, "note": note}));
+    }
+    progress.finish();
+    let ratio = ok as f64 / trials.max(1) as f64;
+    let summary = json!({"task": a.task, "trials": trials, "succeeded": ok, "success_ratio": ratio, "runs": rows});
+    manyhands_shared::fsutil::write_atomic(
+        &dir.join("trials.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "{}: {ok}/{trials} trials succeeded ({:.0} %); run directory {}",
+            a.task,
+            ratio * 100.0,
+            dir.display()
+        );
+    }
+    Ok(if ok == trials {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+/// Prints a run's result for people.
+pub fn print_result(r: &Value, dir: &Path) {
+    let verdict = if r["success"].as_bool() == Some(true) {
+        "success"
+    } else {
+        "FAILED"
+    };
+    println!(
+        "{}: {verdict} — {:.1} s simulated, {:.1} s wall; {}",
+        r["task"]["name"].as_str().unwrap_or("?"),
+        r["sim_time_s"].as_f64().unwrap_or(f64::NAN),
+        r["wall_time_s"].as_f64().unwrap_or(f64::NAN),
+        r["closed_reason"]
+            .as_str()
+            .unwrap_or("the master did not close the run"),
+    );
+    for s in r["states"].as_array().into_iter().flatten() {
+        println!(
+            "  {:<10} {:<26} {:>7.2} – {}",
+            s["robot"].as_str().unwrap_or("?"),
+            s["state"].as_str().unwrap_or("?"),
+            s["start_s"].as_f64().unwrap_or(f64::NAN),
+            s["end_s"]
+                .as_f64()
+                .map(|x| format!("{x:.2} s"))
+                .unwrap_or_else(|| "—".into()),
+        );
+    }
+    for f in r["faults"].as_array().into_iter().flatten() {
+        println!("  fault: {}", f.as_str().unwrap_or("?"));
+    }
+    for e in r["supervisor"].as_array().into_iter().flatten() {
+        println!(
+            "  supervisor at {:.2} s: {} {}",
+            e["t_s"].as_f64().unwrap_or(0.0),
+            e["event"].as_str().unwrap_or("?"),
+            e["detail"]
+        );
+    }
+    println!("run directory: {}", dir.display());
+}

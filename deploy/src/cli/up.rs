@@ -1,0 +1,313 @@
+//! Day-to-day fleet commands: `fleet up MANIFEST` starts and supervises a fleet;
+//! `fleet status`, `fleet logs`, `fleet down`, `fleet kill` and `fleet partition`
+//! talk to the supervisor of a run directory (default `runs/current`).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use serde_json::json;
+
+use manyhands_fleet_bus::zenoh::Wait;
+use manyhands_fleet_bus::{LEASE_MS, Role};
+use manyhands_shared::keys::FleetKeys;
+
+use crate::cli::run::{mark_current, print_result, run_dir};
+use crate::manifest::{FaultSpec, Manifest};
+use crate::run::{Trial, prepare, run_trial};
+use crate::supervisor::request;
+
+/// Arguments of `fleet up`.
+#[derive(Debug, clap::Args)]
+pub struct UpArgs {
+    /// The manifest (deploy/manifests/task4.toml).
+    manifest: PathBuf,
+    /// The run directory (default: runs/<manifest>-<seed>, made unique).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print the result as JSON at the end.
+    #[arg(long)]
+    json: bool,
+    /// Longest wall time, seconds.
+    #[arg(long, default_value_t = 600.0)]
+    timeout_s: f64,
+    /// The run's id (generated when absent).
+    #[arg(long)]
+    run_id: Option<String>,
+}
+
+/// Which run directory a command talks to.
+#[derive(Debug, clap::Args)]
+pub struct Which {
+    /// The run directory (default: runs/current, the last one started here).
+    #[arg(long, default_value = "runs/current")]
+    run: PathBuf,
+}
+
+/// Arguments of `fleet kill`.
+#[derive(Debug, clap::Args)]
+pub struct KillArgs {
+    /// The robot whose agent to signal, or `master`.
+    robot: String,
+    /// KILL, TERM, STOP or CONT.
+    #[arg(long, default_value = "KILL", value_parser = ["KILL", "TERM", "STOP", "CONT"])]
+    signal: String,
+    /// When the robot enters this state (for `master`: `robot/state`).
+    #[arg(long, conflicts_with = "after")]
+    in_state: Option<String>,
+    /// After this many seconds.
+    #[arg(long)]
+    after: Option<f64>,
+    /// After STOP, continue the process this many seconds later.
+    #[arg(long)]
+    resume_after: Option<f64>,
+    #[command(flatten)]
+    which: Which,
+}
+
+/// Arguments of `fleet partition`.
+#[derive(Debug, clap::Args)]
+pub struct PartitionArgs {
+    /// The robot to cut off the fleet bus.
+    robot: String,
+    /// For this many seconds.
+    #[arg(long = "for", default_value_t = 3.0)]
+    for_s: f64,
+    /// When the robot enters this state.
+    #[arg(long)]
+    in_state: Option<String>,
+    #[command(flatten)]
+    which: Which,
+}
+
+/// Arguments of `fleet logs`.
+#[derive(Debug, clap::Args)]
+pub struct LogsArgs {
+    /// One process (`master`, `world`, `agent-lift-1`, or a robot id); all without.
+    process: Option<String>,
+    /// Only the last N lines of each.
+    #[arg(long)]
+    tail: Option<usize>,
+    #[command(flatten)]
+    which: Which,
+}
+
+/// Runs `fleet up`.
+pub fn up(a: UpArgs) -> Result<ExitCode> {
+    let manifest = Manifest::load(&a.manifest)?;
+    let stem = a
+        .manifest
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "fleet".into());
+    let dir = run_dir(a.out.clone(), &stem, manifest.seed)?;
+    let prepared = prepare(manifest, &dir, false)?;
+    mark_current(&dir);
+    eprintln!(
+        "fleet up: {} in {} (fleet status --run {})",
+        stem,
+        dir.display(),
+        dir.display()
+    );
+    let trial = Trial {
+        out: dir.clone(),
+        perturb: None,
+        run_id: a.run_id,
+        timeout: Duration::from_secs_f64(a.timeout_s),
+    };
+    let o = run_trial(&prepared, &trial, |_| Ok(()))?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&o.result)?);
+    } else {
+        print_result(&o.result, &dir);
+    }
+    Ok(if o.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn resolve(run: &Path) -> PathBuf {
+    std::fs::canonicalize(run).unwrap_or_else(|_| run.to_path_buf())
+}
+
+/// Runs `fleet status`.
+pub fn status(w: Which, json_out: bool) -> Result<ExitCode> {
+    let dir = resolve(&w.run);
+    let sup = request(&dir, &json!({"cmd": "status"}))?;
+    let s = &sup["supervisor"];
+    // The master's own view, over zenoh, like any client.
+    let master = (|| -> Option<serde_json::Value> {
+        let endpoint = s["endpoint"].as_str()?;
+        let session = manyhands_fleet_bus::open(
+            &Role::Client {
+                connect: vec![endpoint.to_string()],
+            },
+            LEASE_MS,
+        )
+        .ok()?;
+        let keys = FleetKeys::new(s["run"].as_str()?);
+        let replies = session
+            .get(keys.status())
+            .timeout(Duration::from_secs(2))
+            .wait()
+            .ok()?;
+        let reply = replies.recv().ok()?;
+        let v = serde_json::from_slice(&reply.result().ok()?.payload().to_bytes()).ok();
+        let _ = session.close().wait();
+        v
+    })();
+    if json_out {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({"supervisor": s, "master": master}))?
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!(
+        "run {} in {} — up {:.1} s",
+        s["run"].as_str().unwrap_or("?"),
+        dir.display(),
+        s["uptime_s"].as_f64().unwrap_or(0.0)
+    );
+    for p in s["processes"].as_array().into_iter().flatten() {
+        let state = if p["stopped"] == true {
+            "stopped (SIGSTOP)".to_string()
+        } else if p["running"] == true {
+            format!("running, pid {}", p["pid"])
+        } else {
+            format!("exited ({})", p["last_exit"].as_str().unwrap_or("?"))
+        };
+        println!(
+            "  {:<18} {:<28} restarts {} ({})",
+            p["name"].as_str().unwrap_or("?"),
+            state,
+            p["restarts"],
+            p["restart_policy"].as_str().unwrap_or("?")
+        );
+    }
+    if let Some(cut) = s["partitioned"].as_array().filter(|c| !c.is_empty()) {
+        println!(
+            "  partitioned: {}",
+            cut.iter()
+                .filter_map(|x| x.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    match master {
+        Some(m) => {
+            println!("master: {} — decision {}", m["status"], m["decision_seq"]);
+            for r in m["robots"].as_array().into_iter().flatten() {
+                println!(
+                    "  {:<12} {:<9} {:<8} state {:<24} holding {}",
+                    r["id"].as_str().unwrap_or("?"),
+                    r["type"].as_str().unwrap_or("?"),
+                    r["health"].as_str().unwrap_or("?"),
+                    r["state"].as_str().unwrap_or("—"),
+                    r["holding"]
+                );
+            }
+        }
+        None => println!("master: not answering"),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `fleet down`.
+pub fn down(w: Which) -> Result<ExitCode> {
+    let dir = resolve(&w.run);
+    request(&dir, &json!({"cmd": "down"}))?;
+    // The supervisor stops everything and removes its socket when done.
+    let sock = crate::supervisor::socket_path(&dir);
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    while sock.exists() && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    if sock.exists() {
+        bail!("the fleet in {} did not stop within 60 s", dir.display());
+    }
+    println!("fleet in {} is down", dir.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `fleet kill`.
+pub fn kill(a: KillArgs) -> Result<ExitCode> {
+    let dir = resolve(&a.which.run);
+    let f = FaultSpec {
+        target: a.robot.clone(),
+        signal: Some(a.signal.clone()),
+        partition_s: None,
+        in_state: a.in_state.clone(),
+        after_s: a.after.unwrap_or(0.0),
+        resume_after_s: a.resume_after,
+    };
+    request(&dir, &json!({"cmd": "fault", "fault": f}))?;
+    println!(
+        "{} will get SIG{}{}",
+        a.robot,
+        a.signal,
+        a.in_state
+            .map(|s| format!(" when it enters {s:?}"))
+            .unwrap_or_default()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `fleet partition`.
+pub fn partition(a: PartitionArgs) -> Result<ExitCode> {
+    let dir = resolve(&a.which.run);
+    let f = FaultSpec {
+        target: a.robot.clone(),
+        signal: None,
+        partition_s: Some(a.for_s),
+        in_state: a.in_state,
+        after_s: 0.0,
+        resume_after_s: None,
+    };
+    request(&dir, &json!({"cmd": "fault", "fault": f}))?;
+    println!("{} is cut off the fleet bus for {} s", a.robot, a.for_s);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `fleet logs`.
+pub fn logs(a: LogsArgs) -> Result<ExitCode> {
+    let dir = resolve(&a.which.run).join("logs");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .with_context(|| format!("no logs in {}", dir.display()))?
+        .flatten()
+        .filter_map(|e| {
+            e.file_name()
+                .to_str()
+                .and_then(|n| n.strip_suffix(".log"))
+                .map(str::to_string)
+        })
+        .collect();
+    names.sort();
+    if let Some(p) = &a.process {
+        let want = if names.contains(p) {
+            p.clone()
+        } else {
+            format!("agent-{p}")
+        };
+        if !names.contains(&want) {
+            bail!(
+                "no process {p:?} in {}; there are: {}",
+                dir.display(),
+                names.join(", ")
+            );
+        }
+        names = vec![want];
+    }
+    for n in names {
+        let text = std::fs::read_to_string(dir.join(format!("{n}.log"))).unwrap_or_default();
+        let lines: Vec<&str> = text.lines().collect();
+        let from = a.tail.map(|t| lines.len().saturating_sub(t)).unwrap_or(0);
+        for l in &lines[from..] {
+            println!("{n:>16} | {l}");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

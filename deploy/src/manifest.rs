@@ -1,0 +1,517 @@
+//! A fleet manifest: what to run (a paper task, a demonstration or a program), the
+//! robots and their types, which host each process runs on, and each process's
+//! restart policy. `deploy/manifests/` has one per paper task.
+//!
+//! ```toml
+//! task = "task4"                  # or demo = "dir", or program = "file.fleet"
+//! on_loss = "recover"             # recover | reassign | restart | abort
+//!
+//! [hosts.local]                   # the default: this machine, loopback
+//! address = "127.0.0.1"
+//!
+//! [master]
+//! host = "local"
+//! restart = { policy = "on-failure", max = 3, backoff_ms = 500 }
+//!
+//! [[robot]]
+//! id = "lift-1"
+//! type = "lift"
+//! restart = { policy = "on-failure", max = 3, backoff_ms = 200 }
+//! ```
+//!
+//! Hosts are this machine (`address` only, a loopback or local address) or network
+//! namespaces on it (`netns`, as a test makes with `ip netns` and veth pairs); the
+//! world and every robot agent share one host, since a robot's basic nodes are
+//! iceoryx2 shared memory.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+/// When a supervised process is started again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartWhen {
+    /// Never.
+    #[default]
+    Never,
+    /// When it exits with an error or is killed.
+    OnFailure,
+    /// Whenever it exits before the run is over.
+    Always,
+}
+
+/// A process's restart policy.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Restart {
+    /// When.
+    #[serde(default)]
+    pub policy: RestartWhen,
+    /// At most this many restarts.
+    #[serde(default = "default_max")]
+    pub max: u32,
+    /// Wait before the first restart, ms; doubled for each further one.
+    #[serde(default = "default_backoff")]
+    pub backoff_ms: u64,
+}
+
+fn default_max() -> u32 {
+    3
+}
+fn default_backoff() -> u64 {
+    200
+}
+
+impl Default for Restart {
+    fn default() -> Restart {
+        Restart {
+            policy: RestartWhen::Never,
+            max: default_max(),
+            backoff_ms: default_backoff(),
+        }
+    }
+}
+
+impl Restart {
+    /// The wait before restart number `n` (from 1).
+    pub fn backoff(&self, n: u32) -> Duration {
+        Duration::from_millis(
+            self.backoff_ms
+                .saturating_mul(1u64 << n.saturating_sub(1).min(10)),
+        )
+    }
+}
+
+/// A host processes run on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Host {
+    /// The host's address the fleet bus uses.
+    pub address: String,
+    /// A network namespace on this machine standing in for the host.
+    #[serde(default)]
+    pub netns: Option<String>,
+}
+
+/// The master's place.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MasterSpec {
+    /// Host.
+    #[serde(default = "local")]
+    pub host: String,
+    /// Port of its zenoh listener (0: a free one).
+    #[serde(default)]
+    pub port: u16,
+    /// Restart policy (it resumes from its journal).
+    #[serde(default)]
+    pub restart: Restart,
+}
+
+/// The world's place.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSpec {
+    /// Host.
+    #[serde(default = "local")]
+    pub host: String,
+}
+
+/// A robot and its agent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// Robot id (as in the program and the scene).
+    pub id: String,
+    /// Catalog type.
+    #[serde(rename = "type")]
+    pub robot_type: String,
+    /// Host of its agent (the world's host).
+    #[serde(default = "local")]
+    pub host: String,
+    /// Restart policy of its agent.
+    #[serde(default)]
+    pub restart: Restart,
+}
+
+fn local() -> String {
+    "local".into()
+}
+
+/// A whole manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// A paper task to synthesise and compile.
+    #[serde(default)]
+    pub task: Option<String>,
+    /// A demonstration directory to compile.
+    #[serde(default)]
+    pub demo: Option<PathBuf>,
+    /// A compiled program to run.
+    #[serde(default)]
+    pub program: Option<PathBuf>,
+    /// Seed of the synthesised demonstration and of the world's sensor noise.
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// The scene: a paper task's, or a scene file.
+    #[serde(default)]
+    pub scene: Option<String>,
+    /// The robot catalog (default: the paper's Table 2).
+    #[serde(default)]
+    pub catalog: Option<PathBuf>,
+    /// `lockstep`, `paced` or `realtime`.
+    #[serde(default = "lockstep")]
+    pub clock: String,
+    /// Real-time factor for `paced` and `realtime`.
+    #[serde(default = "one_f")]
+    pub rtf: f64,
+    /// The master's fault policy.
+    #[serde(default = "recover")]
+    pub on_loss: String,
+    /// Seconds the master waits for a lost robot's agent to come back.
+    #[serde(default = "ten")]
+    pub rejoin_wait_s: f64,
+    /// A robot silent this long is lost, ms.
+    #[serde(default = "deadline")]
+    pub heartbeat_deadline_ms: u64,
+    /// Hosts by name.
+    #[serde(default)]
+    pub hosts: BTreeMap<String, Host>,
+    /// The master.
+    #[serde(default)]
+    pub master: MasterSpec,
+    /// The world.
+    #[serde(default)]
+    pub world: WorldSpec,
+    /// The robots (spares included).
+    #[serde(default)]
+    pub robot: Vec<RobotSpec>,
+    /// Faults to inject during the run.
+    #[serde(default)]
+    pub fault: Vec<FaultSpec>,
+}
+
+/// A fault to inject: a signal to a process, or a cut of a robot's link.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultSpec {
+    /// A robot id (its agent), or `master`.
+    pub target: String,
+    /// `KILL`, `TERM`, `STOP` or `CONT`.
+    #[serde(default)]
+    pub signal: Option<String>,
+    /// Cut the robot's zenoh link for this long instead, seconds.
+    #[serde(default)]
+    pub partition_s: Option<f64>,
+    /// When this state begins: the target robot's, or for the master `robot/state`.
+    #[serde(default)]
+    pub in_state: Option<String>,
+    /// Seconds after the trigger (the state's start, or the run's start).
+    #[serde(default)]
+    pub after_s: f64,
+    /// After a `STOP`, send `CONT` this many seconds later.
+    #[serde(default)]
+    pub resume_after_s: Option<f64>,
+}
+
+impl FaultSpec {
+    /// Checks the fault against the manifest's robots.
+    pub fn check(&self, robots: &[RobotSpec]) -> Result<(), String> {
+        let what = format!("fault on {:?}", self.target);
+        if self.target != "master" && !robots.iter().any(|r| r.id == self.target) {
+            return Err(format!(
+                "{what}: no robot {:?} in the manifest",
+                self.target
+            ));
+        }
+        match (&self.signal, self.partition_s) {
+            (Some(s), None) => {
+                if !["KILL", "TERM", "STOP", "CONT"].contains(&s.as_str()) {
+                    return Err(format!(
+                        "{what}: signal {s:?}: use KILL, TERM, STOP or CONT"
+                    ));
+                }
+            }
+            (None, Some(p)) => {
+                if self.target == "master" {
+                    return Err(format!(
+                        "{what}: partition cuts a robot's link; the master has none of its own"
+                    ));
+                }
+                if !(p.is_finite() && p > 0.0) {
+                    return Err(format!("{what}: partition_s must be positive"));
+                }
+            }
+            _ => {
+                return Err(format!(
+                    "{what}: give exactly one of `signal` or `partition_s`"
+                ));
+            }
+        }
+        if !(self.after_s.is_finite() && self.after_s >= 0.0) {
+            return Err(format!("{what}: after_s must be zero or positive"));
+        }
+        if self.target == "master"
+            && let Some(s) = &self.in_state
+            && !s.contains('/')
+        {
+            return Err(format!(
+                "{what}: in_state for the master names `robot/state`"
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn one() -> u64 {
+    1
+}
+fn one_f() -> f64 {
+    1.0
+}
+fn ten() -> f64 {
+    10.0
+}
+fn deadline() -> u64 {
+    500
+}
+fn lockstep() -> String {
+    "lockstep".into()
+}
+fn recover() -> String {
+    "recover".into()
+}
+
+/// A manifest that cannot be used, with where and why.
+#[derive(Debug, thiserror::Error)]
+#[error("{origin}: {reason}")]
+pub struct ManifestError {
+    /// The file.
+    pub origin: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
+impl Manifest {
+    /// Reads and checks a manifest file; relative paths in it are relative to it.
+    pub fn load(path: &Path) -> Result<Manifest, ManifestError> {
+        let origin = path.display().to_string();
+        let err = |reason: String| ManifestError {
+            origin: origin.clone(),
+            reason,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
+        let mut m: Manifest =
+            toml::from_str(&text).map_err(|e| err(e.to_string().trim().to_string()))?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let rebase = |p: &mut Option<PathBuf>| {
+            if let Some(x) = p.as_mut()
+                && x.is_relative()
+            {
+                *x = base.join(&*x);
+            }
+        };
+        rebase(&mut m.demo);
+        rebase(&mut m.program);
+        rebase(&mut m.catalog);
+        if let Some(s) = &m.scene
+            && s.parse::<manyhands_shared::PaperTask>().is_err()
+            && Path::new(s).is_relative()
+        {
+            m.scene = Some(base.join(s).display().to_string());
+        }
+        m.check().map_err(err)?;
+        Ok(m)
+    }
+
+    /// A manifest for `task` on this machine with no restarts (what `fleet run` uses).
+    pub fn for_task(task: &str, robots: &[(String, String)]) -> Manifest {
+        Manifest {
+            task: Some(task.to_string()),
+            demo: None,
+            program: None,
+            seed: 1,
+            scene: None,
+            catalog: None,
+            clock: lockstep(),
+            rtf: 1.0,
+            on_loss: recover(),
+            rejoin_wait_s: 10.0,
+            heartbeat_deadline_ms: deadline(),
+            hosts: BTreeMap::new(),
+            master: MasterSpec {
+                host: local(),
+                ..MasterSpec::default()
+            },
+            world: WorldSpec { host: local() },
+            robot: robots
+                .iter()
+                .map(|(id, t)| RobotSpec {
+                    id: id.clone(),
+                    robot_type: t.clone(),
+                    host: local(),
+                    restart: Restart::default(),
+                })
+                .collect(),
+            fault: Vec::new(),
+        }
+    }
+
+    /// The host named `name` (`local` is always there).
+    pub fn host(&self, name: &str) -> Option<Host> {
+        match self.hosts.get(name) {
+            Some(h) => Some(h.clone()),
+            None if name == "local" => Some(Host {
+                address: "127.0.0.1".into(),
+                netns: None,
+            }),
+            None => None,
+        }
+    }
+
+    /// Checks what can be checked without the program and the catalog.
+    pub fn check(&self) -> Result<(), String> {
+        let sources = [
+            self.task.is_some(),
+            self.demo.is_some(),
+            self.program.is_some(),
+        ]
+        .iter()
+        .filter(|x| **x)
+        .count();
+        if sources != 1 {
+            return Err("give exactly one of `task`, `demo` or `program`".into());
+        }
+        if let Some(t) = &self.task
+            && t.parse::<manyhands_shared::PaperTask>().is_err()
+        {
+            return Err(format!(
+                "task {t:?} is not a paper task (task1 … task4); use `demo` for a demonstration directory"
+            ));
+        }
+        if !["lockstep", "paced", "realtime"].contains(&self.clock.as_str()) {
+            return Err(format!(
+                "clock {:?}: use lockstep, paced or realtime",
+                self.clock
+            ));
+        }
+        if !["recover", "reassign", "restart", "abort"].contains(&self.on_loss.as_str()) {
+            return Err(format!(
+                "on_loss {:?}: use recover, reassign, restart or abort",
+                self.on_loss
+            ));
+        }
+        if !(self.rtf.is_finite() && self.rtf > 0.0) {
+            return Err(format!("rtf {} must be a positive number", self.rtf));
+        }
+        for (name, h) in &self.hosts {
+            manyhands_shared::keys::check_name("host", name)?;
+            if h.address.parse::<std::net::IpAddr>().is_err() {
+                return Err(format!(
+                    "host {name}: address {:?} is not an IP address",
+                    h.address
+                ));
+            }
+        }
+        let mut ids = std::collections::BTreeSet::new();
+        for r in &self.robot {
+            manyhands_shared::keys::check_name("robot id", &r.id)?;
+            if !ids.insert(r.id.as_str()) {
+                return Err(format!("robot {} is listed twice", r.id));
+            }
+        }
+        for (what, host) in std::iter::once(("the master", &self.master.host))
+            .chain(std::iter::once(("the world", &self.world.host)))
+            .chain(self.robot.iter().map(|r| ("a robot agent", &r.host)))
+        {
+            if self.host(host).is_none() {
+                return Err(format!(
+                    "{what} runs on host {host:?}, which [hosts] does not declare"
+                ));
+            }
+        }
+        for f in &self.fault {
+            f.check(&self.robot)?;
+        }
+        for r in &self.robot {
+            if r.host != self.world.host {
+                return Err(format!(
+                    "robot {} runs on host {:?} but the world on {:?}: a robot's agent and its basic nodes (iceoryx2 shared memory) must share a host",
+                    r.id, r.host, self.world.host
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Manifest, String> {
+        let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+        let p = dir.path().join("m.toml");
+        std::fs::write(&p, text).map_err(|e| e.to_string())?;
+        Manifest::load(&p).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn every_shipped_manifest_loads() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("manifests");
+        let mut n = 0;
+        for e in std::fs::read_dir(&dir).expect("manifests dir") {
+            let p = e.expect("entry").path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                Manifest::load(&p).unwrap_or_else(|e| panic!("{e}"));
+                n += 1;
+            }
+        }
+        assert!(n >= 4, "one manifest per paper task");
+    }
+
+    #[test]
+    fn bad_manifests_say_what_is_wrong() {
+        let cases = [
+            ("task = \"task1\"\ncolour = \"red\"\n", "colour"),
+            ("task = \"task9\"\n", "task9"),
+            ("task = \"task1\"\nprogram = \"x.fleet\"\n", "exactly one"),
+            (
+                "task = \"task1\"\n[[robot]]\nid = \"lift-1\"\ntype = \"lift\"\nhost = \"mars\"\n",
+                "mars",
+            ),
+            (
+                "task = \"task1\"\n[hosts.h1]\naddress = \"10.0.0.1\"\n[world]\nhost = \"h1\"\n[[robot]]\nid = \"lift-1\"\ntype = \"lift\"\n",
+                "share a host",
+            ),
+            (
+                "task = \"task1\"\n[master]\nrestart = { policy = \"sometimes\" }\n",
+                "sometimes",
+            ),
+            ("task = \"task1\"\non_loss = \"pray\"\n", "pray"),
+            (
+                "task = \"task1\"\n[[robot]]\nid = \"lift-1\"\ntype = \"lift\"\n[[robot]]\nid = \"lift-1\"\ntype = \"lift\"\n",
+                "twice",
+            ),
+        ];
+        for (text, needle) in cases {
+            let e = parse(text).expect_err(text);
+            assert!(e.contains(needle), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn backoff_doubles() {
+        let r = Restart {
+            policy: RestartWhen::OnFailure,
+            max: 3,
+            backoff_ms: 100,
+        };
+        assert_eq!(r.backoff(1), Duration::from_millis(100));
+        assert_eq!(r.backoff(3), Duration::from_millis(400));
+    }
+}
