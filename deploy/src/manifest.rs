@@ -97,7 +97,7 @@ pub struct Host {
 }
 
 /// The master's place.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MasterSpec {
     /// Host.
@@ -112,12 +112,28 @@ pub struct MasterSpec {
 }
 
 /// The world's place.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WorldSpec {
     /// Host.
     #[serde(default = "local")]
     pub host: String,
+}
+
+impl Default for MasterSpec {
+    fn default() -> MasterSpec {
+        MasterSpec {
+            host: local(),
+            port: 0,
+            restart: Restart::default(),
+        }
+    }
+}
+
+impl Default for WorldSpec {
+    fn default() -> WorldSpec {
+        WorldSpec { host: local() }
+    }
 }
 
 /// A robot and its agent.

@@ -49,6 +49,8 @@ pub struct FromJournal {
     pub masters: usize,
     /// When each robot began and stopped holding: `{robot, holding, tick, reason}`.
     pub holding: Vec<Value>,
+    /// Slots handed from a lost robot to another: `{slot, from, to, wall_s}`.
+    pub handovers: Vec<Value>,
 }
 
 /// Reads the run's journal against its program.
@@ -75,6 +77,7 @@ pub fn from_journal(path: &Path, program: &FleetProgram) -> anyhow::Result<FromJ
             .unwrap_or_default()
     };
     let mut auth_at: std::collections::BTreeMap<(u16, u16), f64> = Default::default();
+    let mut served: std::collections::BTreeMap<u16, String> = Default::default();
     for e in entries {
         match &e.event {
             Event::Decision(d) => match &d.kind {
@@ -112,6 +115,14 @@ pub fn from_journal(path: &Path, program: &FleetProgram) -> anyhow::Result<FromJ
                 _ => {}
             },
             Event::Fault { reason, .. } => out.faults.push(reason.clone()),
+            Event::SlotServed { slot, robot } => {
+                // A restarted master serves the slots again with the same robots.
+                if let Some(before) = served.insert(*slot, robot.clone())
+                    && before != *robot
+                {
+                    out.handovers.push(json!({"slot": slot, "from": before, "to": robot, "wall_s": wall(e)}));
+                }
+            }
             Event::Opened { .. } => out.masters += 1,
             Event::Closed { completed, reason } => out.closed = Some((*completed, reason.clone())),
             _ => {}

@@ -75,6 +75,24 @@ pub fn prepare(mut manifest: Manifest, dir: &Path, spares: bool) -> Result<Prepa
         Some(p) => Catalog::load(p)?,
         None => Catalog::paper_default(),
     };
+    let scene_spec = match (&manifest.scene, &manifest.task, &manifest.demo) {
+        (Some(s), _, _) => s.clone(),
+        (None, Some(t), _) => t.clone(),
+        (None, None, Some(d)) if d.join("scene.toml").exists() => {
+            d.join("scene.toml").display().to_string()
+        }
+        _ => bail!(
+            "no scene: give `scene` (task1 … task4 or a scene file) in the manifest or --scene"
+        ),
+    };
+    let scene = load_scene(&scene_spec, spares, &catalog)?;
+    // Without a catalog of its own, the fleet is what the scene has: the paper's
+    // robot types, as many of each as stand in the scene (spares included, so the
+    // master knows them and can hand them a lost robot's work).
+    let catalog = match &manifest.catalog {
+        Some(_) => catalog,
+        None => scene.catalog(),
+    };
     let program = if let Some(t) = &manifest.task {
         let task: PaperTask = t.parse().map_err(|e| anyhow::anyhow!("{e}"))?;
         let demo = dir.join("demo");
@@ -94,17 +112,6 @@ pub fn prepare(mut manifest: Manifest, dir: &Path, spares: bool) -> Result<Prepa
     } else {
         bail!("the manifest names no task, demonstration or program");
     };
-    let scene_spec = match (&manifest.scene, &manifest.task, &manifest.demo) {
-        (Some(s), _, _) => s.clone(),
-        (None, Some(t), _) => t.clone(),
-        (None, None, Some(d)) if d.join("scene.toml").exists() => {
-            d.join("scene.toml").display().to_string()
-        }
-        _ => bail!(
-            "no scene: give `scene` (task1 … task4 or a scene file) in the manifest or --scene"
-        ),
-    };
-    let scene = load_scene(&scene_spec, spares, &catalog)?;
     // A manifest without robots runs the scene's robots, none restarted.
     if manifest.robot.is_empty() || spares {
         for r in &scene.robot {
@@ -247,6 +254,7 @@ fn assemble_result(sup: &Supervisor, hash: &ProgramHash, end: &End, wall_s: f64)
         "holds": journal.holds,
         "holding": journal.holding,
         "faults": journal.faults,
+        "handovers": journal.handovers,
         "supervisor": sup.events,
         "leftovers_removed": sup.leftovers,
         "journal": {"records": journal.records, "sequence_ok": journal.sequence_ok, "torn": journal.torn, "masters": journal.masters, "closed": journal.closed, "error": journal_error},

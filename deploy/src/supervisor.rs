@@ -458,6 +458,7 @@ impl Supervisor {
         }
         let now = Instant::now();
         for (robot, state) in begun {
+            tracing::debug!(%robot, %state, "state authorized (fault triggers)");
             for f in self
                 .faults
                 .iter_mut()

@@ -8,8 +8,10 @@
 //! 2. otherwise it hands the slot to an idle robot of the same capability from the
 //!    program's catalog (the same jaw orientation, at least the grasping force, a lift
 //!    if the slot's robot had one: rules 1, 5 and 6 re-applied to the remainder). The
-//!    new robot replays the slot's states from the last one that starts without the
-//!    object in the jaws (its own approach and grasp), while the fleet holds;
+//!    new robot replays the slot's states since the robot last had nothing in its
+//!    jaws (its own approach and grasp, from where it stands), while the fleet
+//!    holds. A robot lost with the object in its jaws keeps holding it (its motors
+//!    brake), and no other robot can take that grip over: then the run aborts;
 //! 3. otherwise it aborts cleanly: every robot stopped and holding.
 //!
 //! The fleet resumes when the returning or new robot reports that it caught up.
@@ -170,16 +172,26 @@ fn spare_for(m: &Master, slot: u16) -> Option<String> {
 }
 
 fn reassign_or_abort(m: &mut Master, slot: u16, lost: &str) -> anyhow::Result<()> {
-    if m.cfg.policy.reassign
-        && let Some(spare) = spare_for(m, slot)
-    {
-        let current = m.coord.current(slot).unwrap_or(0);
-        let states = &m.program.machines[slot as usize].states;
-        let replay_from = (0..=current as usize)
-            .rev()
-            .find(|&i| !states[i].needs_grip)
-            .unwrap_or(0) as u16;
-        let catch_up: Vec<u16> = (replay_from..current).collect();
+    let current = m.coord.current(slot).unwrap_or(0);
+    let states = &m.program.machines[slot as usize].states;
+    // A lost robot whose jaws hold the object keeps holding it (its motors brake):
+    // no other robot can take that grip over, so its work cannot be handed on.
+    // (`current` is the state running or next to run: either way it starts gripping.)
+    let gripping = states.get(current as usize).is_some_and(|s| s.needs_grip);
+    let spare = if m.cfg.policy.reassign && !gripping {
+        spare_for(m, slot)
+    } else {
+        None
+    };
+    if let Some(spare) = spare {
+        // Replay every state since the robot last had nothing to do with the object:
+        // back from the current state over the states that start without the grip
+        // (the spare's own approach and grasp, from where it stands).
+        let mut replay_from = current as usize;
+        while replay_from > 0 && !states[replay_from - 1].needs_grip {
+            replay_from -= 1;
+        }
+        let catch_up: Vec<u16> = (replay_from as u16..current).collect();
         tracing::info!(%lost, %spare, slot, ?catch_up, current, "reassigning the lost robot's work");
         m.slot_robot[slot as usize] = spare.clone();
         m.journal.append(Event::SlotServed {
@@ -196,15 +208,20 @@ fn reassign_or_abort(m: &mut Master, slot: u16, lost: &str) -> anyhow::Result<()
         }
         return Ok(());
     }
-    let reason = format!(
-        "{lost} was lost and {}: aborted",
-        if m.cfg.policy.reassign {
-            "no idle robot of the same capability is available"
-        } else {
-            "reassignment is off"
-        }
-    );
-    m.finish(false, reason)
+    let why = if !m.cfg.policy.reassign {
+        "reassignment is off".to_string()
+    } else if gripping {
+        format!(
+            "it held the object in state {}, a grip no other robot can take over",
+            states
+                .get(current as usize)
+                .map(|s| s.name.as_str())
+                .unwrap_or("?")
+        )
+    } else {
+        "no idle robot of the same capability is available".to_string()
+    };
+    m.finish(false, format!("{lost} was lost and {why}: aborted"))
 }
 
 /// A robot reports it caught up with its slot.

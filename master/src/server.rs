@@ -346,11 +346,11 @@ impl Master {
 
     /// Authorizes what the net allows now, answering `in_reply_to` (an `Ack` if nothing).
     pub(crate) fn authorize(&mut self, in_reply_to: Option<(String, u64)>) -> anyhow::Result<()> {
+        let before = self.coord.fired().len();
         let grants: Vec<Grant> = self.coord.grants();
-        for g in &grants {
-            self.journal.append(Event::Fired {
-                transition: g.transition,
-            })?;
+        // One record per firing: a joint start grants several robots at once.
+        for &t in &self.coord.fired()[before..].to_vec() {
+            self.journal.append(Event::Fired { transition: t })?;
         }
         let mut seen = std::collections::BTreeSet::new();
         for g in &grants {

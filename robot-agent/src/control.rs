@@ -162,8 +162,13 @@ impl Control {
     }
 
     /// Whether the robot must hold now.
+    ///
+    /// A robot catching up with a slot (a spare replaying a lost robot's approach
+    /// and grasp) moves while the master holds the rest of the fleet: the hold is
+    /// for it.
     pub fn holding(&self) -> bool {
-        !self.ready || self.held || !self.master_ok()
+        let catching_up = self.active.as_ref().is_some_and(|a| a.catch_up);
+        !self.ready || (self.held && !catching_up) || !self.master_ok()
     }
 
     fn begin(&mut self, slot: u16, state: u16, delay_ms: u32, catch_up: bool) {

@@ -14,7 +14,8 @@
 //!
 //! In both, a robot whose controller died, or missed [`HOLD_AFTER_MISSED_TICKS`]
 //! ticks, holds its motors (base stopped, lift and gripper kept): hardware-style
-//! safety. Nothing else in the world stops.
+//! safety. So does a robot whose controller said it is done. Nothing else in the
+//! world stops.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -150,6 +151,7 @@ fn reason_name(r: u8) -> &'static str {
         hold_reason::STARTING => "starting",
         hold_reason::CONTROLLER_DEAD => "controller dead",
         hold_reason::CONTROLLER_SILENT => "controller silent",
+        hold_reason::CONTROLLER_DONE => "controller finished",
         _ => "none",
     }
 }
@@ -331,9 +333,12 @@ pub fn run(
         }
         wait(Duration::from_millis(20))?;
         poll(&mut links, world.tick)?;
-        let ready = links
-            .iter()
-            .all(|l| l.attached && l.flags & (answer_flags::READY | answer_flags::STANDBY) != 0);
+        // A controller that died at the gate does not hold the others back: its
+        // robot holds, as after any death.
+        reap(&mut links, world, false, &mut reap_at)?;
+        let ready = links.iter().all(|l| {
+            l.dead || (l.attached && l.flags & (answer_flags::READY | answer_flags::STANDBY) != 0)
+        });
         if ready || stop.load(Ordering::Relaxed) {
             tracing::info!(run = %cfg.run, waited_ms = gate.elapsed().as_millis() as u64, flags = ?links.iter().map(|l| l.flags).collect::<Vec<_>>(), "every controller ready: first tick");
             break;
@@ -344,7 +349,9 @@ pub fn run(
                 .iter()
                 .zip(&links)
                 .filter(|(_, l)| {
-                    !(l.attached && l.flags & (answer_flags::READY | answer_flags::STANDBY) != 0)
+                    !(l.dead
+                        || (l.attached
+                            && l.flags & (answer_flags::READY | answer_flags::STANDBY) != 0))
                 })
                 .map(|(r, _)| r.id.as_str())
                 .collect();
@@ -359,7 +366,9 @@ pub fn run(
         }
     }
     for i in 0..links.len() {
-        set_hold(world, &mut links, i, hold_reason::NONE);
+        if !links[i].dead {
+            set_hold(world, &mut links, i, hold_reason::NONE);
+        }
     }
 
     let started = Instant::now();
@@ -459,6 +468,13 @@ pub fn run(
         }
         let t2 = Instant::now();
         for i in 0..links.len() {
+            if links[i].flags & answer_flags::DONE != 0 {
+                // Done means done: no command after the controller's last answer moves
+                // the robot again.
+                links[i].pending = None;
+                set_hold(world, &mut links, i, hold_reason::CONTROLLER_DONE);
+                continue;
+            }
             match links[i].pending.take() {
                 Some(c) if !links[i].dead => {
                     links[i].last_good = tick;

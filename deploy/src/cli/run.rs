@@ -90,8 +90,13 @@ pub fn run_dir(out: Option<PathBuf>, task: &str, seed: u64) -> Result<PathBuf> {
     Ok(dir)
 }
 
-/// Points `runs/current` at `dir`, for `fleet status` and friends.
+/// Points `runs/current` at `dir`, for `fleet status` and friends. Only runs
+/// placed under `runs/` (no `--out`) are marked: a run put elsewhere on purpose
+/// leaves the working directory alone.
 pub fn mark_current(dir: &Path) {
+    if !dir.starts_with("runs") {
+        return;
+    }
     let link = PathBuf::from("runs").join("current");
     if std::fs::create_dir_all("runs").is_ok()
         && let Ok(abs) = std::fs::canonicalize(dir)

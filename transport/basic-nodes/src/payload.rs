@@ -138,6 +138,9 @@ pub mod hold_reason {
     /// The world waits for every controller before its first tick: the frames are a
     /// preview, answered with flags only; no command is applied.
     pub const STARTING: u8 = 4;
+    /// The controller said it is done (the master stopped the run): the robot holds
+    /// where it is from then on.
+    pub const CONTROLLER_DONE: u8 = 5;
 }
 
 /// The tick number of the world's start-gate frames (see [`hold_reason::STARTING`]):

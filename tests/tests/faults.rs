@@ -1,0 +1,517 @@
+//! Faults injected into running fleets of every paper task, through the same
+//! manifests and supervisor users run (`fleet up`): an agent killed in its
+//! cooperative state under each policy (restart, reassign to a spare, abort), the
+//! master killed, an agent frozen (SIGSTOP) so only deadlines catch it, an agent cut
+//! off the bus. Each run is checked from its result, journal and world recording:
+//! the fault was detected, the other robots held still without dropping the
+//! object, no journal record was lost or duplicated, and the run ended as the policy
+//! says.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
+
+use serde_json::Value;
+
+use manyhands_shared::journal::{Event, read};
+use manyhands_shared::protocol::DecisionKind;
+use manyhands_tests::{assert_clean, fleet, fleet_lock, read_json, run_id};
+
+/// Where each task's fault goes: the robot and its cooperative state, the robots of
+/// the program, and the spare of the task's spare scene.
+fn target(
+    task: &str,
+) -> (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, &'static str)],
+    (&'static str, &'static str),
+) {
+    match task {
+        "task1" => ("lift-1", "flip", &[("lift-1", "lift")], ("lift-2", "lift")),
+        "task2" => (
+            "lift-1",
+            "flip",
+            &[("lift-1", "lift"), ("parallel-1", "parallel")],
+            ("lift-2", "lift"),
+        ),
+        "task3" => (
+            "lift-2",
+            "lift",
+            &[("lift-1", "lift"), ("lift-2", "lift")],
+            ("lift-3", "lift"),
+        ),
+        _ => (
+            "lift-2",
+            "pull_out",
+            &[("lift-1", "lift"), ("lift-2", "lift")],
+            ("lift-3", "lift"),
+        ),
+    }
+}
+
+struct Case<'a> {
+    task: &'a str,
+    name: &'a str,
+    on_loss: &'a str,
+    agent_restart: bool,
+    master_restart: bool,
+    spares: bool,
+    fault: String,
+}
+
+fn manifest(c: &Case) -> String {
+    let (_, _, robots, spare) = target(c.task);
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../world/scenes");
+    let mut m = format!(
+        "task = \"{}\"\non_loss = \"{}\"\nrejoin_wait_s = {}\n",
+        c.task,
+        c.on_loss,
+        if c.on_loss == "recover" { 15.0 } else { 0.0 }
+    );
+    if c.spares {
+        m.push_str(&format!(
+            "scene = \"{}\"\n",
+            scenes.join(format!("{}-spare.toml", c.task)).display()
+        ));
+    }
+    let restart = |on: bool| {
+        if on {
+            "{ policy = \"on-failure\", max = 2, backoff_ms = 200 }"
+        } else {
+            "{ policy = \"never\" }"
+        }
+    };
+    m.push_str(&format!(
+        "\n[master]\nrestart = {}\n",
+        restart(c.master_restart)
+    ));
+    let mut all: Vec<(&str, &str)> = robots.to_vec();
+    if c.spares {
+        all.push(spare);
+    }
+    for (id, t) in all {
+        m.push_str(&format!(
+            "\n[[robot]]\nid = \"{id}\"\ntype = \"{t}\"\nrestart = {}\n",
+            restart(c.agent_restart)
+        ));
+    }
+    m.push_str(&format!("\n[[fault]]\n{}\n", c.fault));
+    m
+}
+
+/// Column `name` of the world's CSV by tick.
+fn column(csv: &str, name: &str) -> BTreeMap<u64, f64> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = header
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].parse().expect("tick"), f[col].parse().expect("value"))
+        })
+        .collect()
+}
+
+/// Between ticks `from` and `to`, `robot`'s base did not move (4 mm), its lift
+/// moved at most as a loaded position hold gives (1.5 cm), and the object did not
+/// drop by 2 cm.
+fn still(csv: &str, z: &BTreeMap<u64, f64>, robot: &str, from: u64, to: u64) {
+    for (axis, tol) in [("x_m", 0.004), ("y_m", 0.004), ("lift_m", 0.015)] {
+        let col = column(csv, &format!("{robot}_{axis}"));
+        let window: Vec<f64> = col.range(from..to).map(|(_, v)| *v).collect();
+        if let (Some(lo), Some(hi)) = (
+            window.iter().copied().reduce(f64::min),
+            window.iter().copied().reduce(f64::max),
+        ) {
+            assert!(
+                hi - lo < tol,
+                "{robot} held still ({axis} moved {:.4} m between ticks {from} and {to})",
+                hi - lo
+            );
+        }
+    }
+    let zs: Vec<f64> = z.range(from..to).map(|(_, v)| *v).collect();
+    if let (Some(first), Some(lo)) = (zs.first(), zs.iter().copied().reduce(f64::min)) {
+        assert!(
+            first - lo < 0.02,
+            "the object did not drop while {robot} held ({:.3} m)",
+            first - lo
+        );
+    }
+}
+
+/// Runs a case; checks what every fault run must show; returns the result.
+fn run_case(c: &Case) -> Value {
+    let _guard = fleet_lock();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join(format!("{}-{}.toml", c.task, c.name));
+    std::fs::write(&path, manifest(c)).expect("manifest");
+    let out = dir.path().join("run");
+    let run = run_id(&format!("{}{}", c.task, c.name));
+    let o = fleet(
+        &[
+            "up",
+            path.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+            "--json",
+            "--run-id",
+            &run,
+            "--timeout-s",
+            "180",
+        ],
+        Duration::from_secs(240),
+    );
+    let r: Value = serde_json::from_str(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "fleet up printed its result ({e}): {}\n{}",
+            o.stdout, o.stderr
+        )
+    });
+    assert_eq!(r, read_json(&out.join("result.json")));
+    let (victim, _, _, _) = target(c.task);
+
+    // The fault was injected and detected.
+    let sup = r["supervisor"].as_array().expect("supervisor events");
+    assert!(
+        sup.iter()
+            .any(|e| e["event"] == "signalled" || e["event"] == "partitioned"),
+        "the fault was injected: {sup:#?}"
+    );
+    let faults: Vec<&str> = r["faults"]
+        .as_array()
+        .expect("faults")
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
+    let lost = if c.name == "master" {
+        None
+    } else {
+        Some(format!("{victim} lost"))
+    };
+    if let Some(l) = &lost {
+        assert!(
+            faults.iter().any(|f| f.starts_with(l.as_str())),
+            "the master noticed {l}: {faults:?}"
+        );
+    }
+
+    // No journal record lost or duplicated; no completed state authorized again.
+    let journal = read(&out.join("journal.mhj")).expect("journal");
+    assert!(!journal.torn, "no torn record");
+    for (i, e) in journal.entries.iter().enumerate() {
+        assert_eq!(e.seq, i as u64 + 1, "records are numbered without gaps");
+    }
+    let mut authorized = std::collections::BTreeSet::new();
+    for e in &journal.entries {
+        if let Event::Decision(d) = &e.event
+            && let DecisionKind::Authorize(list) = &d.kind
+        {
+            for a in list {
+                assert!(
+                    authorized.insert((a.slot, a.state)),
+                    "slot {} state {} authorized twice",
+                    a.slot,
+                    a.state
+                );
+            }
+        }
+    }
+
+    // While a robot held, it stood still and the object did not drop.
+    let csv = std::fs::read_to_string(out.join("world/world.csv")).expect("world csv");
+    let z = column(&csv, "object_z_m");
+    let holding = r["holding"].as_array().expect("holding");
+    let mut held_windows = 0;
+    for robot in r["robots"]
+        .as_array()
+        .expect("robots")
+        .iter()
+        .filter_map(|x| x["id"].as_str())
+    {
+        if robot == victim {
+            continue;
+        }
+        let spans: Vec<&Value> = holding.iter().filter(|h| h["robot"] == robot).collect();
+        let mut i = 0;
+        while i < spans.len() {
+            if spans[i]["holding"] != true {
+                i += 1;
+                continue;
+            }
+            let from = spans[i]["tick"].as_u64().expect("tick") + 2;
+            let to = spans
+                .get(i + 1)
+                .and_then(|s| s["tick"].as_u64())
+                .unwrap_or(u64::MAX);
+            still(&csv, &z, robot, from, to);
+            held_windows += 1;
+            i += 2;
+        }
+        if r["program_completed"] == false {
+            // Stopped: once its agent said it is done, the world holds the robot where
+            // it is, and it stands still to the end.
+            let done = r["world"]["robots"]
+                .as_array()
+                .expect("world robots")
+                .iter()
+                .find(|w| w["id"] == robot)
+                .and_then(|w| w["holds"].as_array())
+                .and_then(|h| h.iter().find(|s| s["reason"] == "controller finished"))
+                .and_then(|s| s["from_tick"].as_u64())
+                .unwrap_or_else(|| {
+                    panic!(
+                        "the world held {robot} once its agent was done: {:#}",
+                        r["world"]["robots"]
+                    )
+                });
+            still(&csv, &z, robot, done + 1, u64::MAX);
+            held_windows += 1;
+        }
+    }
+    let others = r["robots"].as_array().expect("robots").len() > 1;
+    if others && c.name != "master" {
+        assert!(held_windows > 0, "the other robots held: {holding:#?}");
+    }
+    assert_eq!(r["world"]["dropped"], false, "nothing was dropped");
+    assert_clean(&run);
+    r
+}
+
+fn succeeded(r: &Value) {
+    assert_eq!(
+        r["success"], true,
+        "the task completes: {} / {:#}",
+        r["closed_reason"], r["world"]["predicate"]
+    );
+}
+
+fn kill_in(task: &str) -> String {
+    let (victim, state, _, _) = target(task);
+    format!("target = \"{victim}\"\nsignal = \"KILL\"\nin_state = \"{state}\"\nafter_s = 0.05")
+}
+
+fn restarted(task: &str) {
+    let r = run_case(&Case {
+        task,
+        name: "restart",
+        on_loss: "recover",
+        agent_restart: true,
+        master_restart: false,
+        spares: false,
+        fault: kill_in(task),
+    });
+    succeeded(&r);
+    assert!(
+        r["supervisor"]
+            .as_array()
+            .expect("events")
+            .iter()
+            .any(|e| e["event"] == "restarted"),
+        "the agent was restarted"
+    );
+    assert!(
+        r["holds"]
+            .as_array()
+            .expect("holds")
+            .iter()
+            .any(|h| h["resync"].is_string()),
+        "the master resynchronised it"
+    );
+}
+
+/// The victim's first state: before it has anything in its jaws.
+fn first_state(task: &str) -> &'static str {
+    if task == "task4" {
+        "searching vertical"
+    } else {
+        "approach"
+    }
+}
+
+fn reassigned(task: &str) {
+    let (victim, _, _, _) = target(task);
+    let fault = format!(
+        "target = \"{victim}\"\nsignal = \"KILL\"\nin_state = \"{}\"\nafter_s = 0.05",
+        first_state(task)
+    );
+    let r = run_case(&Case {
+        task,
+        name: "reassign",
+        on_loss: "reassign",
+        agent_restart: false,
+        master_restart: false,
+        spares: true,
+        fault,
+    });
+    let (_, _, _, (spare, _)) = target(task);
+    let handed = r["handovers"].as_array().expect("handovers");
+    assert!(
+        handed
+            .iter()
+            .any(|h| h["from"] == victim && h["to"] == spare),
+        "the spare took over: {handed:?}"
+    );
+    succeeded(&r);
+}
+
+fn gripping_not_reassigned(task: &str) {
+    let r = run_case(&Case {
+        task,
+        name: "grip",
+        on_loss: "reassign",
+        agent_restart: false,
+        master_restart: false,
+        spares: true,
+        fault: kill_in(task),
+    });
+    assert_eq!(r["program_completed"], false);
+    let why = r["closed_reason"].as_str().expect("reason");
+    assert!(
+        why.contains("a grip no other robot can take over"),
+        "the result says why the spare was not used: {why}"
+    );
+}
+
+fn aborted(task: &str) {
+    let r = run_case(&Case {
+        task,
+        name: "abort",
+        on_loss: "abort",
+        agent_restart: false,
+        master_restart: false,
+        spares: false,
+        fault: kill_in(task),
+    });
+    assert_eq!(r["program_completed"], false);
+    let why = r["closed_reason"].as_str().expect("reason");
+    assert!(
+        why.contains("aborted") && why.contains(target(task).0),
+        "the result says why: {why}"
+    );
+}
+
+fn master_killed(task: &str) {
+    let (victim, state, _, _) = target(task);
+    let fault = format!(
+        "target = \"master\"\nsignal = \"KILL\"\nin_state = \"{victim}/{state}\"\nafter_s = 0.05"
+    );
+    let r = run_case(&Case {
+        task,
+        name: "master",
+        on_loss: "recover",
+        agent_restart: false,
+        master_restart: true,
+        spares: false,
+        fault,
+    });
+    succeeded(&r);
+    assert_eq!(
+        r["journal"]["masters"], 2,
+        "a second master resumed from the journal"
+    );
+}
+
+fn frozen(task: &str) {
+    let (victim, state, _, _) = target(task);
+    let fault = format!(
+        "target = \"{victim}\"\nsignal = \"STOP\"\nin_state = \"{state}\"\nafter_s = 0.05\nresume_after_s = 2.5"
+    );
+    let r = run_case(&Case {
+        task,
+        name: "stop",
+        on_loss: "recover",
+        agent_restart: false,
+        master_restart: false,
+        spares: false,
+        fault,
+    });
+    let faults: Vec<&str> = r["faults"]
+        .as_array()
+        .expect("faults")
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
+    assert!(
+        faults.iter().any(|f| f.contains("no heartbeat")),
+        "a deadline caught the frozen agent: {faults:?}"
+    );
+    succeeded(&r);
+}
+
+fn partitioned(task: &str) {
+    let (victim, state, _, _) = target(task);
+    let fault =
+        format!("target = \"{victim}\"\npartition_s = 2.5\nin_state = \"{state}\"\nafter_s = 0.05");
+    let r = run_case(&Case {
+        task,
+        name: "cut",
+        on_loss: "recover",
+        agent_restart: false,
+        master_restart: false,
+        spares: false,
+        fault,
+    });
+    let faults: Vec<&str> = r["faults"]
+        .as_array()
+        .expect("faults")
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
+    assert!(
+        faults
+            .iter()
+            .any(|f| f.starts_with(&format!("{victim} lost"))),
+        "the cut was noticed: {faults:?}"
+    );
+    succeeded(&r);
+}
+
+macro_rules! task_faults {
+    ($m:ident, $task:literal) => {
+        mod $m {
+            #[test]
+            fn killed_agent_restarts_and_resumes() {
+                super::restarted($task);
+            }
+            #[test]
+            fn killed_gripping_agent_is_not_replaced() {
+                super::gripping_not_reassigned($task);
+            }
+            #[test]
+            fn killed_agent_without_recovery_aborts_cleanly() {
+                super::aborted($task);
+            }
+            #[test]
+            fn killed_master_resumes_from_its_journal() {
+                super::master_killed($task);
+            }
+            #[test]
+            fn frozen_agent_is_caught_by_deadlines() {
+                super::frozen($task);
+            }
+            #[test]
+            fn partitioned_agent_rejoins() {
+                super::partitioned($task);
+            }
+        }
+    };
+}
+
+task_faults!(task1, "task1");
+
+/// Only task 1's spare can redo the lost robot's work from where it stands (the far
+/// side of the briefcase, nothing in its way); in the other paper scenes the lost
+/// robot's body or the table stands where the spare would have to grasp (see the
+/// README's "Reassignment").
+#[test]
+fn task1_killed_agent_work_goes_to_a_spare() {
+    reassigned("task1");
+}
+task_faults!(task2, "task2");
+task_faults!(task3, "task3");
+task_faults!(task4, "task4");
