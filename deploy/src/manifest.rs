@@ -450,8 +450,11 @@ impl Manifest {
                 ));
             }
         }
-        for f in &self.fault {
-            f.check(&self.robot)?;
+        // Without robots the scene's are run: faults are checked once they are known.
+        if !self.robot.is_empty() {
+            for f in &self.fault {
+                f.check(&self.robot)?;
+            }
         }
         for r in &self.robot {
             if r.host != self.world.host {

@@ -130,6 +130,10 @@ pub fn prepare(mut manifest: Manifest, dir: &Path, spares: bool) -> Result<Prepa
         }
     }
     manifest.check().map_err(anyhow::Error::msg)?;
+    for f in &manifest.fault {
+        f.check(&manifest.robot)
+            .map_err(|e| anyhow::anyhow!("{e} (nor in the scene)"))?;
+    }
     let program_path = write_program(&program, dir)?;
     Ok(Prepared {
         manifest,

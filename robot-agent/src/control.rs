@@ -261,6 +261,18 @@ impl Control {
                         baseline,
                     } if robot == self.robot => {
                         tracing::info!(robot = %self.robot, slot, state, step, catch_up = ?catch_up, "resync");
+                        let same = self.ready
+                            && self.slot == Some(slot)
+                            && catch_up.is_empty()
+                            && self.active.as_ref().is_some_and(|a| {
+                                a.slot == slot && a.state == state && !a.catch_up && a.started
+                            });
+                        if same {
+                            // Cut off but never lost: the state runs on where it held
+                            // (restarting it would redo its steps from stale baselines).
+                            self.report(bus, ReportKind::CaughtUp { slot });
+                            return;
+                        }
                         self.ready = true;
                         self.slot = Some(slot);
                         self.awaiting = None;

@@ -376,6 +376,7 @@ pub fn run(
     let max_ticks = (cfg.max_sim_s / DT_S as f64).ceil() as u64;
     let mut stopped = "maximum simulated time reached".to_string();
     let first_tick = world.tick;
+    let mut prev_tick_at = Instant::now();
     while world.tick - first_tick < max_ticks {
         if stop.load(Ordering::Relaxed) {
             stopped = "stop requested".into();
@@ -455,6 +456,22 @@ pub fn run(
                 }
             }
         }
+        // A lagging controller is not waited for, but the world does not race ahead
+        // of it either: while one lags, lockstep ticks go at wall-clock pace (a
+        // frozen agent meets a world moving as the real one would).
+        if matches!(cfg.clock, Clock::Lockstep)
+            && links.iter().any(|l| l.attached && !l.dead && l.lagging)
+        {
+            let due = prev_tick_at + Duration::from_secs_f64(DT_S as f64);
+            loop {
+                let now = Instant::now();
+                if now >= due {
+                    break;
+                }
+                wait(due - now)?;
+            }
+        }
+        prev_tick_at = Instant::now();
         if let Clock::Paced { rtf } = cfg.clock {
             let due = started
                 + Duration::from_secs_f64(
