@@ -12,3 +12,4 @@ pub mod proxy;
 pub mod result;
 pub mod run;
 pub mod supervisor;
+pub mod timeline;

@@ -336,7 +336,20 @@ impl Master {
         };
         self.journal.append(Event::Decision(d.clone()))?;
         self.journal.sync()?;
-        tracing::info!(seq = d.seq, kind = ?d.kind, "decision");
+        let run = self.cfg.fleet.as_str();
+        tracing::info!(run, seq = d.seq, kind = ?d.kind, "decision");
+        if let DecisionKind::Authorize(list) = &d.kind {
+            for a in list {
+                let state = self
+                    .program
+                    .machines
+                    .get(a.slot as usize)
+                    .and_then(|m| m.states.get(a.state as usize))
+                    .map(|s| s.name.as_str())
+                    .unwrap_or("?");
+                tracing::info!(run, robot = %a.robot, state, slot = a.slot, seq = d.seq, "authorized");
+            }
+        }
         self.session
             .put(self.keys.decision(), encode(Kind::Decision, &d))
             .wait()
@@ -571,6 +584,7 @@ impl Master {
         info.report_seq = r.seq;
         info.last_report = Some(Instant::now());
         self.journal.append(Event::Report(r.clone()))?;
+        tracing::info!(run = %self.cfg.fleet, robot = %r.robot, seq = r.seq, tick = r.tick, kind = report_name(&r.kind), "report");
         let serving = |m: &Master, slot: u16| {
             m.slot_robot
                 .get(slot as usize)
@@ -660,7 +674,7 @@ impl Master {
         }
         self.registry.entry(robot, "").lost = true;
         let reason = format!("{robot} lost: {why}");
-        tracing::warn!("{reason}");
+        tracing::warn!(run = %self.cfg.fleet, robot, %reason, "fault");
         self.faults.push(reason.clone());
         self.journal.append(Event::Fault {
             robot: Some(robot.into()),
@@ -708,5 +722,18 @@ impl Master {
             Phase::Done { .. } => {}
         }
         Ok(())
+    }
+}
+
+/// A report's kind, for traces.
+fn report_name(k: &ReportKind) -> &'static str {
+    match k {
+        ReportKind::Joined { .. } => "joined",
+        ReportKind::StateStarted { .. } => "state started",
+        ReportKind::StepDone { .. } => "step done",
+        ReportKind::StateCompleted { .. } => "state completed",
+        ReportKind::CaughtUp { .. } => "caught up",
+        ReportKind::Holding { .. } => "holding",
+        ReportKind::Fault { .. } => "fault",
     }
 }

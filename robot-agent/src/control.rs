@@ -74,6 +74,57 @@ struct Active {
     start_at_ns: Option<u64>,
     started: bool,
     catch_up: bool,
+    /// The state's tracing span (open while the state runs) and its current step's.
+    span: Option<tracing::Span>,
+    step_span: Option<tracing::Span>,
+}
+
+impl Active {
+    /// Opens the state's span and its first step's, once the state begins.
+    fn open_spans(&mut self, robot: &str, run: &str, seq: u64) {
+        let st = self.run.state();
+        let span = tracing::info_span!("state", run = %run, robot = %robot, state = %st.name, slot = self.slot, seq, catch_up = self.catch_up);
+        self.step_span = Some(step_span(&span, st, self.run.step(), robot, run));
+        self.span = Some(span);
+    }
+
+    /// The step moved on: close the last one's span, open the next one's.
+    fn next_step(&mut self, robot: &str, run: &str) {
+        self.step_span = None;
+        if let Some(span) = &self.span
+            && self.run.step() < self.run.state().steps.len()
+        {
+            self.step_span = Some(step_span(
+                span,
+                self.run.state(),
+                self.run.step(),
+                robot,
+                run,
+            ));
+        }
+    }
+}
+
+/// A behavior's span: the step's actions, until its stop event.
+fn step_span(
+    parent: &tracing::Span,
+    st: &manyhands_shared::program::RobotState,
+    i: usize,
+    robot: &str,
+    run: &str,
+) -> tracing::Span {
+    let behavior = st.steps.get(i).map(|s| {
+        s.actions
+            .iter()
+            .map(|a| {
+                let d = format!("{a:?}");
+                d.split([' ', '(', '{']).next().unwrap_or("").to_string()
+            })
+            .collect::<Vec<_>>()
+            .join("+")
+    });
+    let until = st.steps.get(i).map(|s| format!("{:?}", s.until));
+    tracing::info_span!(parent: parent, "behavior", run = %run, robot = %robot, state = %st.name, step = i, behavior = behavior.as_deref().unwrap_or("?"), until = until.as_deref().unwrap_or("?"))
 }
 
 /// The loop's state.
@@ -183,6 +234,8 @@ impl Control {
             start_at_ns: start_at,
             started: false,
             catch_up,
+            span: None,
+            step_span: None,
         });
     }
 
@@ -310,7 +363,13 @@ impl Control {
                 start_at_ns: None,
                 started: true,
                 catch_up: false,
+                span: None,
+                step_span: None,
             });
+            let (robot, run, seq) = (self.robot.clone(), self.hash.short(), self.decision_seq);
+            if let Some(a) = self.active.as_mut() {
+                a.open_spans(&robot, &run, seq);
+            }
         }
     }
 
@@ -351,6 +410,7 @@ impl Control {
             if due {
                 if !a.started {
                     a.started = true;
+                    a.open_spans(&self.robot, &self.hash.short(), self.decision_seq);
                     let (slot, state) = (a.slot, a.state);
                     if !a.catch_up {
                         self.report(
@@ -368,6 +428,7 @@ impl Control {
                 match progress {
                     Progress::Running => self.active = Some(a),
                     Progress::StepDone(i) => {
+                        a.next_step(&self.robot, &self.hash.short());
                         let event = format!("{:?}", a.run.state().steps[i].until);
                         self.report(
                             bus,

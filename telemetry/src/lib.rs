@@ -63,7 +63,7 @@ pub fn init(process: &str) {
                     .json()
                     .with_writer(std::sync::Mutex::new(f))
                     .with_span_events(FmtSpan::NEW | FmtSpan::CLOSE)
-                    .with_current_span(false)
+                    .with_current_span(true)
                     .with_span_list(true),
             ),
             Err(e) => {

@@ -1,6 +1,6 @@
 //! The robots' trajectories as a picture, like the paper's Fig. 19: (a) each robot's
-//! horizontal travel and (b) its lift height against time. SVG always; PNG too when
-//! a TrueType font is found on the machine (plotters' bitmap text needs one).
+//! horizontal travel and (b) its lift height against time, as SVG and PNG (plotters'
+//! text needs a TrueType font on the machine).
 
 use std::path::Path;
 
@@ -105,22 +105,37 @@ where
     root.present().map_err(e)
 }
 
-/// Writes `trajectories.svg` (and `trajectories.png` when a font exists) into `dir`.
-/// Returns the paths written.
+/// Registers a TrueType font from the machine for plotters' text, once; whether
+/// one was found. Without it, text cannot be drawn (plotters' `ab_glyph` needs one).
+pub fn register_font() -> bool {
+    static FOUND: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *FOUND.get_or_init(|| {
+        FONTS
+            .iter()
+            .find_map(|p| std::fs::read(p).ok())
+            .is_some_and(|font| {
+                let font: &'static [u8] = Box::leak(font.into_boxed_slice());
+                plotters::style::register_font("sans-serif", FontStyle::Normal, font).is_ok()
+            })
+    })
+}
+
+/// Writes `trajectories.svg` and `trajectories.png` into `dir` (with a font on the
+/// machine; without one there is no picture, as its axes need labels). Returns the
+/// paths written.
 pub fn write(world: &World, dir: &Path) -> Result<Vec<std::path::PathBuf>, String> {
+    if !register_font() {
+        return Err(format!(
+            "no TrueType font (looked for {})",
+            FONTS.join(", ")
+        ));
+    }
     let svg = dir.join("trajectories.svg");
     draw(SVGBackend::new(&svg, (900, 700)).into_drawing_area(), world)?;
-    let mut written = vec![svg];
-    if let Some(font) = FONTS.iter().find_map(|p| std::fs::read(p).ok()) {
-        let font: &'static [u8] = Box::leak(font.into_boxed_slice());
-        if plotters::style::register_font("sans-serif", FontStyle::Normal, font).is_ok() {
-            let png = dir.join("trajectories.png");
-            draw(
-                BitMapBackend::new(&png, (900, 700)).into_drawing_area(),
-                world,
-            )?;
-            written.push(png);
-        }
-    }
-    Ok(written)
+    let png = dir.join("trajectories.png");
+    draw(
+        BitMapBackend::new(&png, (900, 700)).into_drawing_area(),
+        world,
+    )?;
+    Ok(vec![svg, png])
 }

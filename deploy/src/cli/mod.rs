@@ -2,6 +2,7 @@
 
 pub mod run;
 pub mod sim;
+pub mod timeline;
 pub mod up;
 
 use std::process::ExitCode;
@@ -45,6 +46,9 @@ enum Command {
     Partition(up::PartitionArgs),
     /// Run a paper task's program against the world inside this process (no transport).
     Sim(sim::SimArgs),
+    /// Merge a run's traces into one Chrome/Perfetto trace, draw its timeline (SVG,
+    /// PNG) and say who waited for whom at each synchronization.
+    Timeline(timeline::TimelineArgs),
 }
 
 /// Runs the command line; the binary's whole `main`.
@@ -69,5 +73,6 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Kill(a) => up::kill(a),
         Command::Partition(a) => up::partition(a),
         Command::Sim(a) => sim::sim(a),
+        Command::Timeline(a) => timeline::timeline(a),
     }
 }

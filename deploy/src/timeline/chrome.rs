@@ -1,0 +1,200 @@
+//! Every process's tracing file merged into one trace in the Chrome trace-event JSON
+//! format (which Perfetto and `chrome://tracing` open).
+//!
+//! Each process is a Chrome *process*; each robot a *thread* in it. Spans (a robot's
+//! states and behaviors; the `fmt` layer writes a `new` and a `close` line for each)
+//! become complete events (`ph: "X"`), other events instant ones (`ph: "i"`), all
+//! with their fields as `args`. Times are wall clock, µs since the first line.
+//! Lines that are not JSON (a process killed mid-line) are counted and skipped.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde_json::{Map, Value, json};
+
+use crate::progress::Progress;
+
+/// The merged trace, and what reading it found.
+#[derive(Debug, Clone)]
+pub struct Trace {
+    /// `{"traceEvents": [...], "displayTimeUnit": "ms"}`.
+    pub json: Value,
+    /// Spans written, per robot (`-` for spans without one).
+    pub spans_per_robot: BTreeMap<String, usize>,
+    /// Lines skipped because they were not JSON.
+    pub skipped_lines: usize,
+    /// Spans opened and never closed (a killed process): ended at its last line.
+    pub unclosed: usize,
+}
+
+/// The trace files of a run directory, in name order.
+pub fn files(run_dir: &Path) -> Result<Vec<PathBuf>> {
+    let dir = run_dir.join("trace");
+    let mut out: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("no traces in {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "jsonl"))
+        .collect();
+    out.sort();
+    Ok(out)
+}
+
+fn micros(ts: &str) -> Option<i64> {
+    // RFC 3339 with a `Z`: `2026-12-13T20:47:15.042282Z`.
+    let (date, time) = ts.trim_end_matches('Z').split_once('T')?;
+    let mut d = date.split('-').map(|x| x.parse::<i64>().ok());
+    let (y, m, day) = (d.next()??, d.next()??, d.next()??);
+    let (hms, frac) = time.split_once('.').unwrap_or((time, "0"));
+    let mut h = hms.split(':').map(|x| x.parse::<i64>().ok());
+    let (hh, mm, ss) = (h.next()??, h.next()??, h.next()??);
+    let frac_us: i64 = format!("{frac:0<6}")[..6].parse().ok()?;
+    // Days from the civil date (Howard Hinnant's algorithm).
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let mp = (m + 9) % 12;
+    let doy = (153 * mp + 2) / 5 + day - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    let days = era * 146_097 + doe - 719_468;
+    Some(((days * 86_400 + hh * 3600 + mm * 60 + ss) * 1_000_000) + frac_us)
+}
+
+/// Reads and merges the trace files.
+pub fn merge(files: &[PathBuf]) -> Result<Trace> {
+    let mut lines_of = Vec::new();
+    for f in files {
+        let text =
+            std::fs::read_to_string(f).with_context(|| format!("cannot read {}", f.display()))?;
+        let process = f
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        lines_of.push((process, text));
+    }
+    let mut progress = Progress::new("timeline", lines_of.len() as u64);
+    let mut skipped = 0;
+    let mut parsed: Vec<(usize, i64, Value)> = Vec::new();
+    for (pid, (process, text)) in lines_of.iter().enumerate() {
+        progress.step(&format!("{process}: {} lines", text.lines().count()));
+        for line in text.lines() {
+            match serde_json::from_str::<Value>(line) {
+                Ok(v) => match v["timestamp"].as_str().and_then(micros) {
+                    Some(ts) => parsed.push((pid, ts, v)),
+                    None => skipped += 1,
+                },
+                Err(_) => skipped += 1,
+            }
+        }
+    }
+    progress.finish();
+    let t0 = parsed.iter().map(|(_, ts, _)| *ts).min().unwrap_or(0);
+    let mut events = Vec::new();
+    let mut threads: BTreeMap<(usize, String), usize> = BTreeMap::new();
+    let mut spans_per_robot: BTreeMap<String, usize> = BTreeMap::new();
+    // Open spans per (process, robot, span name): states and steps are sequential.
+    let mut open: BTreeMap<(usize, String, String), Vec<(i64, Map<String, Value>)>> =
+        BTreeMap::new();
+    let mut last_ts: BTreeMap<usize, i64> = BTreeMap::new();
+    for (pid, ts, v) in &parsed {
+        let ts = ts - t0;
+        last_ts.insert(*pid, ts);
+        let message = v["fields"]["message"].as_str().unwrap_or("");
+        // The `fmt` layer names the span of a `new`/`close` line in `span`.
+        let span = v["span"].as_object();
+        match (message, span) {
+            ("new" | "close", Some(span)) => {
+                let name = span
+                    .get("name")
+                    .and_then(Value::as_str)
+                    .unwrap_or("span")
+                    .to_string();
+                let robot = span
+                    .get("robot")
+                    .and_then(Value::as_str)
+                    .unwrap_or("-")
+                    .to_string();
+                let key = (*pid, robot.clone(), name.clone());
+                if message == "new" {
+                    open.entry(key).or_default().push((ts, span.clone()));
+                } else if let Some((start, fields)) = open.get_mut(&key).and_then(Vec::pop) {
+                    let n = threads.len() + 1;
+                    let tid = *threads.entry((*pid, robot.clone())).or_insert(n);
+                    *spans_per_robot.entry(robot).or_default() += 1;
+                    events.push(complete(&name, *pid, tid, start, ts - start, fields));
+                }
+            }
+            _ => {
+                let robot = v["fields"]["robot"].as_str().unwrap_or("-").to_string();
+                let n = threads.len() + 1;
+                let tid = *threads.entry((*pid, robot)).or_insert(n);
+                let mut args = v["fields"].as_object().cloned().unwrap_or_default();
+                args.insert("level".into(), v["level"].clone());
+                args.insert("target".into(), v["target"].clone());
+                events.push(json!({
+                    "name": message, "cat": v["level"].as_str().unwrap_or("event").to_lowercase(),
+                    "ph": "i", "s": "t", "ts": ts, "pid": pid + 1, "tid": tid, "args": args,
+                }));
+            }
+        }
+    }
+    let mut unclosed = 0;
+    for ((pid, robot, name), stack) in open {
+        for (start, fields) in stack {
+            unclosed += 1;
+            let end = last_ts.get(&pid).copied().unwrap_or(start);
+            let n = threads.len() + 1;
+            let tid = *threads.entry((pid, robot.clone())).or_insert(n);
+            *spans_per_robot.entry(robot.clone()).or_default() += 1;
+            let mut fields = fields;
+            fields.insert("unclosed".into(), Value::Bool(true));
+            events.push(complete(&name, pid, tid, start, end - start, fields));
+        }
+    }
+    for (pid, (process, _)) in lines_of.iter().enumerate() {
+        events.push(json!({"name": "process_name", "ph": "M", "pid": pid + 1, "tid": 0, "args": {"name": process}}));
+    }
+    for ((pid, robot), tid) in &threads {
+        events.push(json!({"name": "thread_name", "ph": "M", "pid": pid + 1, "tid": tid, "args": {"name": robot}}));
+    }
+    Ok(Trace {
+        json: json!({"traceEvents": events, "displayTimeUnit": "ms"}),
+        spans_per_robot,
+        skipped_lines: skipped,
+        unclosed,
+    })
+}
+
+fn complete(
+    name: &str,
+    pid: usize,
+    tid: usize,
+    ts: i64,
+    dur: i64,
+    mut fields: Map<String, Value>,
+) -> Value {
+    fields.remove("name");
+    let label = match fields.get("state").and_then(Value::as_str) {
+        Some(s) if name == "state" => s.to_string(),
+        _ => match fields.get("behavior").and_then(Value::as_str) {
+            Some(b) => b.to_string(),
+            None => name.to_string(),
+        },
+    };
+    json!({"name": label, "cat": name, "ph": "X", "ts": ts, "dur": dur.max(0), "pid": pid + 1, "tid": tid, "args": fields})
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rfc3339_to_micros() {
+        assert_eq!(micros("1970-01-01T00:00:01.5Z"), Some(1_500_000));
+        assert_eq!(
+            micros("2026-12-13T20:47:15.042282Z"),
+            Some(1_797_194_835_042_282)
+        );
+        assert_eq!(micros("garbage"), None);
+    }
+}
