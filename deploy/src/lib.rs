@@ -2,6 +2,7 @@
 //! directory) through the teacher and, as the runtime grows, through the world, the
 //! master and one agent per robot.
 
+pub mod bench;
 pub mod cli;
 pub mod inproc;
 pub mod manifest;

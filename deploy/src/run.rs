@@ -260,6 +260,7 @@ fn assemble_result(sup: &Supervisor, hash: &ProgramHash, end: &End, wall_s: f64)
         "faults": journal.faults,
         "handovers": journal.handovers,
         "supervisor": sup.events,
+        "resources": sup.usage(),
         "leftovers_removed": sup.leftovers,
         "journal": {"records": journal.records, "sequence_ok": journal.sequence_ok, "torn": journal.torn, "masters": journal.masters, "closed": journal.closed, "error": journal_error},
         "world": world,

@@ -68,6 +68,31 @@ struct Supervised {
     /// Frozen by a STOP fault (not an exit).
     stopped: bool,
     last_exit: Option<String>,
+    /// CPU seconds of incarnations that have exited, and the current one's latest.
+    cpu_before_s: f64,
+    cpu_now_s: f64,
+    /// Peak resident memory of any incarnation, kB (`VmHWM`).
+    peak_rss_kb: u64,
+}
+
+/// CPU seconds (user + system) and peak resident memory (kB) of process `pid`, from
+/// `/proc` (None when it is gone or `/proc` is not there).
+pub(crate) fn usage_of(pid: u32) -> Option<(f64, u64)> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the command name, which is in parentheses and may hold spaces.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    // `/proc` counts in USER_HZ, 100 on every Linux ABI.
+    let hz = 100.0;
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let hwm = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    Some((ticks / hz, hwm))
 }
 
 /// A fault waiting for its moment.
@@ -114,6 +139,7 @@ pub struct Supervisor {
     /// What the processes left in shared memory (removed at shutdown).
     pub leftovers: Vec<String>,
     down: bool,
+    sampled_at: Instant,
 }
 
 impl std::fmt::Debug for Supervisor {
@@ -352,6 +378,7 @@ impl Supervisor {
             env,
             leftovers: Vec::new(),
             down: false,
+            sampled_at: Instant::now(),
         };
         for i in 0..s.procs.len() {
             s.spawn(i)?;
@@ -395,6 +422,35 @@ impl Supervisor {
         tracing::info!(run = %self.plan.run, %what, %detail, "supervisor");
         self.events
             .push(json!({"t_s": t, "event": what, "detail": detail}));
+    }
+
+    /// Samples every local process's CPU time and peak memory, every 50 ms (a
+    /// process's last 50 ms of CPU before it exits are not counted).
+    fn sample_usage(&mut self) {
+        if self.sampled_at.elapsed() < Duration::from_millis(50) {
+            return;
+        }
+        self.sampled_at = Instant::now();
+        for sv in &mut self.procs {
+            if let Some((cpu, hwm)) = sv.proc.as_ref().and_then(Proc::pid).and_then(usage_of) {
+                sv.cpu_now_s = cpu;
+                sv.peak_rss_kb = sv.peak_rss_kb.max(hwm);
+            }
+        }
+    }
+
+    /// Per process: CPU seconds over all its incarnations, and peak resident memory.
+    pub fn usage(&self) -> Value {
+        self.procs
+            .iter()
+            .map(|sv| {
+                (
+                    sv.name.clone(),
+                    json!({"cpu_s": sv.cpu_before_s + sv.cpu_now_s, "peak_rss_kb": sv.peak_rss_kb, "incarnations": sv.restarts + 1}),
+                )
+            })
+            .collect::<serde_json::Map<String, Value>>()
+            .into()
     }
 
     /// Opens the zenoh session that watches decisions, once the master listens.
@@ -610,6 +666,7 @@ impl Supervisor {
             }
             let sv = &mut self.procs[i];
             sv.proc = None;
+            sv.cpu_before_s += std::mem::take(&mut sv.cpu_now_s);
             sv.last_exit = Some(exit.clone());
             let wants = match sv.restart.policy {
                 RestartWhen::Never => false,
@@ -756,6 +813,7 @@ impl Supervisor {
             if Instant::now() >= deadline {
                 return Ok(End::TimedOut);
             }
+            self.sample_usage();
             self.watch_decisions();
             self.on_decisions();
             self.inject()?;
@@ -831,6 +889,9 @@ impl Supervised {
             restart_at: None,
             stopped: false,
             last_exit: None,
+            cpu_before_s: 0.0,
+            cpu_now_s: 0.0,
+            peak_rss_kb: 0,
         }
     }
 }

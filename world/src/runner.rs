@@ -112,6 +112,11 @@ pub struct Timing {
     pub physics_share: f64,
     /// Share of tick time in IPC and waiting for controllers.
     pub ipc_share: f64,
+    /// Per tick, from publishing the sensors to having every controller's answer
+    /// (lockstep: the control loop's round trip through the agents), µs: median.
+    pub tick_round_trip_p50_us: f64,
+    /// The same, 99th percentile.
+    pub tick_round_trip_p99_us: f64,
 }
 
 /// What a run of the world process produced.
@@ -377,6 +382,7 @@ pub fn run(
     let mut stopped = "maximum simulated time reached".to_string();
     let first_tick = world.tick;
     let mut prev_tick_at = Instant::now();
+    let mut round_trips_ns: Vec<u64> = Vec::new();
     while world.tick - first_tick < max_ticks {
         if stop.load(Ordering::Relaxed) {
             stopped = "stop requested".into();
@@ -512,6 +518,7 @@ pub fn run(
         let t3 = Instant::now();
         physics_ns += (t1 - t0).as_nanos() + (t3 - t2).as_nanos();
         ipc_ns += (t2 - t1).as_nanos();
+        round_trips_ns.push((t2 - t1).as_nanos() as u64);
     }
     let wall_s = started.elapsed().as_secs_f64();
     let ticks = world.tick - first_tick;
@@ -547,7 +554,19 @@ pub fn run(
             real_time_factor: sim_s / wall_s.max(1e-9),
             physics_share: physics_ns as f64 / total,
             ipc_share: ipc_ns as f64 / total,
+            tick_round_trip_p50_us: percentile_us(&mut round_trips_ns, 0.50),
+            tick_round_trip_p99_us: percentile_us(&mut round_trips_ns, 0.99),
         },
         stopped,
     })
+}
+
+/// The `q` quantile of `ns`, in µs (0 when empty).
+fn percentile_us(ns: &mut [u64], q: f64) -> f64 {
+    if ns.is_empty() {
+        return 0.0;
+    }
+    ns.sort_unstable();
+    let i = ((ns.len() - 1) as f64 * q).round() as usize;
+    ns[i] as f64 / 1e3
 }

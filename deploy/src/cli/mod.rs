@@ -49,6 +49,12 @@ enum Command {
     /// Merge a run's traces into one Chrome/Perfetto trace, draw its timeline (SVG,
     /// PNG) and say who waited for whom at each synchronization.
     Timeline(timeline::TimelineArgs),
+    /// Measure the fleet against raw zenoh and iceoryx2 round trips on this machine:
+    /// bench.json and a Markdown table.
+    Bench(crate::bench::BenchArgs),
+    /// The other side of a benchmark (echo peers, light agents).
+    #[command(hide = true)]
+    BenchPeer(crate::bench::peer::PeerArgs),
 }
 
 /// Runs the command line; the binary's whole `main`.
@@ -74,5 +80,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Partition(a) => up::partition(a),
         Command::Sim(a) => sim::sim(a),
         Command::Timeline(a) => timeline::timeline(a),
+        Command::Bench(a) => crate::bench::bench(a),
+        Command::BenchPeer(a) => crate::bench::peer::main(a),
     }
 }
