@@ -17,16 +17,14 @@ use manyhands_shared::journal::{Event, read};
 use manyhands_shared::protocol::DecisionKind;
 use manyhands_tests::{assert_clean, fleet, fleet_lock, read_json, run_id};
 
+/// A robot id and its type.
+type Robot = (&'static str, &'static str);
+/// The victim, its cooperative state, the program's robots, the spare.
+type Target = (&'static str, &'static str, &'static [Robot], Robot);
+
 /// Where each task's fault goes: the robot and its cooperative state, the robots of
 /// the program, and the spare of the task's spare scene.
-fn target(
-    task: &str,
-) -> (
-    &'static str,
-    &'static str,
-    &'static [(&'static str, &'static str)],
-    (&'static str, &'static str),
-) {
+fn target(task: &str) -> Target {
     match task {
         "task1" => ("lift-1", "flip", &[("lift-1", "lift")], ("lift-2", "lift")),
         "task2" => (

@@ -101,11 +101,17 @@ pub fn bench(a: BenchArgs) -> Result<ExitCode> {
     let mut progress = Progress::new("bench", 7);
     let mut rows = Vec::new();
 
-    let zenoh = zenoh_ping_pong(&work, sizes.pings)?;
-    rows.push(row1(&work, &sizes, &zenoh)?);
+    // Each baseline is measured before and after the rows it is compared with (the
+    // machine's noise moves a wake-up-bound round trip by several times between
+    // minutes); the faster of the two is the baseline, so ratios err against us.
+    let zenoh_before = zenoh_ping_pong(&work, sizes.pings)?;
+    let r1 = row1(&work, &sizes)?;
+    let zenoh = faster(zenoh_before, zenoh_ping_pong(&work, sizes.pings)?);
+    rows.push(with_ratios(r1, &zenoh));
     progress.step("1 authorization round trip");
-    let iox = iox_ping_pong(sizes.pings)?;
+    let iox_before = iox_ping_pong(sizes.pings)?;
     let runs = paper_runs(&work)?;
+    let iox = faster(iox_before, iox_ping_pong(sizes.pings)?);
     rows.push(row2(&runs, &iox));
     progress.step("2 control tick");
     rows.push(row3(&runs, sizes.physics_ticks)?);
@@ -326,7 +332,7 @@ fn light_program(n: usize, states: usize) -> Result<FleetProgram> {
         robots.push(RobotSlot {
             id: id.clone(),
             robot_type: "lift".into(),
-            role: template.robots[0].role.clone(),
+            role: template.robots[0].role,
             hand: None,
         });
         let st = (0..states)
@@ -490,7 +496,30 @@ impl LightRun {
     }
 }
 
-fn row1(work: &Path, sizes: &Sizes, zenoh: &Value) -> Result<Value> {
+/// Of two baseline measurements, the one with the lower median (both kept).
+fn faster(a: Value, b: Value) -> Value {
+    let p = |v: &Value| v["p50_us"].as_f64().unwrap_or(f64::INFINITY);
+    let (mut best, other) = if p(&a) <= p(&b) { (a, b) } else { (b, a) };
+    best["other_measurement"] = other;
+    best
+}
+
+/// Row 1's ratios to the zenoh baseline.
+fn with_ratios(mut row: Value, zenoh: &Value) -> Value {
+    if let Some(cases) = row["cases"].as_array_mut() {
+        for c in cases {
+            c["ratio_p50"] = json!(
+                c["latency"]["p50_us"]
+                    .as_f64()
+                    .zip(zenoh["p50_us"].as_f64())
+                    .map(|(l, z)| l / z)
+            );
+        }
+    }
+    row
+}
+
+fn row1(work: &Path, sizes: &Sizes) -> Result<Value> {
     let mut cases = Vec::new();
     for n in [1usize, 3, 8] {
         let program = light_program(n, sizes.sync_states)?;
@@ -509,10 +538,7 @@ fn row1(work: &Path, sizes: &Sizes, zenoh: &Value) -> Result<Value> {
             .filter_map(|x| x.as_u64())
             .collect();
         let l = Latency::of_ns(&rtt);
-        let ratio = l.zip(zenoh["p50_us"].as_f64()).map(|(l, z)| l.p50_us / z);
-        cases.push(
-            json!({"robots": n, "latency": lat(l), "ratio_p50": ratio, "target_ratio_p50": 1.3}),
-        );
+        cases.push(json!({"robots": n, "latency": lat(l), "target_ratio_p50": 1.3}));
     }
     Ok(
         json!({"row": 1, "name": "authorization round trip (last completion sent → next authorization received)", "baseline": "raw zenoh round trip", "cases": cases}),

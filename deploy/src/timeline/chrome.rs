@@ -28,6 +28,12 @@ pub struct Trace {
     pub unclosed: usize,
 }
 
+/// Open spans are keyed by (process, robot, span name): a robot's states, and its
+/// behaviors, follow one another.
+type SpanKey = (usize, String, String);
+/// An open span: its start (µs) and fields.
+type OpenSpan = (i64, Map<String, Value>);
+
 /// The trace files of a run directory, in name order.
 pub fn files(run_dir: &Path) -> Result<Vec<PathBuf>> {
     let dir = run_dir.join("trace");
@@ -93,8 +99,7 @@ pub fn merge(files: &[PathBuf]) -> Result<Trace> {
     let mut threads: BTreeMap<(usize, String), usize> = BTreeMap::new();
     let mut spans_per_robot: BTreeMap<String, usize> = BTreeMap::new();
     // Open spans per (process, robot, span name): states and steps are sequential.
-    let mut open: BTreeMap<(usize, String, String), Vec<(i64, Map<String, Value>)>> =
-        BTreeMap::new();
+    let mut open: BTreeMap<SpanKey, Vec<OpenSpan>> = BTreeMap::new();
     let mut last_ts: BTreeMap<usize, i64> = BTreeMap::new();
     for (pid, ts, v) in &parsed {
         let ts = ts - t0;
