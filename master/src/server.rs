@@ -266,6 +266,11 @@ impl Master {
             }
         }
         self.epoch = prior_epoch + 1;
+        // Decisions not yet on disk when the old master died may have been heard:
+        // numbers continue well past anything a batch could have held.
+        if self.seq > 0 {
+            self.seq += SEQ_GAP_ON_RESUME;
+        }
         if !matches!(self.phase, Phase::Done { .. }) && self.seq > 0 {
             tracing::info!(
                 epoch = self.epoch,
@@ -335,7 +340,14 @@ impl Master {
             kind,
         };
         self.journal.append(Event::Decision(d.clone()))?;
-        self.journal.sync()?;
+        // What lets robots move (or ends the run) is durable before anyone hears of
+        // it, so a restarted master never grants it twice. An `Ack` grants nothing
+        // and a `Hold` only stops robots: they go out at once and reach the disk with
+        // the next batch (a restarted master skips ahead in sequence numbers, so one
+        // lost with a crash is never reused).
+        if !matches!(d.kind, DecisionKind::Ack | DecisionKind::Hold { .. }) {
+            self.journal.sync()?;
+        }
         let run = self.cfg.fleet.as_str();
         tracing::info!(run, seq = d.seq, kind = ?d.kind, "decision");
         if let DecisionKind::Authorize(list) = &d.kind {
@@ -724,6 +736,9 @@ impl Master {
         Ok(())
     }
 }
+
+/// How far a restarted master's decision numbers jump past the journal's last.
+const SEQ_GAP_ON_RESUME: u64 = 1 << 20;
 
 /// A report's kind, for traces.
 fn report_name(k: &ReportKind) -> &'static str {

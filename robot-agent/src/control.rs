@@ -143,6 +143,8 @@ pub struct Control {
     master_alive: bool,
     last_master: Instant,
     awaiting: Option<u64>,
+    /// The last state this agent finished (slot, state), reported or not.
+    finished: Option<(u16, u16)>,
     active: Option<Active>,
     catch_up: VecDeque<(u16, u16)>,
     resume_after: Option<(u16, u16, u16, Option<StepBaseline>)>,
@@ -180,6 +182,7 @@ impl Control {
             master_alive: false,
             last_master: Instant::now(),
             awaiting: None,
+            finished: None,
             active: None,
             catch_up: VecDeque::new(),
             resume_after: None,
@@ -326,6 +329,19 @@ impl Control {
                             self.report(bus, ReportKind::CaughtUp { slot });
                             return;
                         }
+                        if self.ready
+                            && self.slot == Some(slot)
+                            && catch_up.is_empty()
+                            && self.active.is_none()
+                            && self.finished == Some((slot, state))
+                        {
+                            // The state was finished while cut off and the report lost:
+                            // say so again rather than doing it twice.
+                            self.report(bus, ReportKind::CaughtUp { slot });
+                            let seq = self.report(bus, ReportKind::StateCompleted { slot, state });
+                            self.awaiting = Some(seq);
+                            return;
+                        }
                         self.ready = true;
                         self.slot = Some(slot);
                         self.awaiting = None;
@@ -461,6 +477,7 @@ impl Control {
                                 },
                             );
                             self.awaiting = Some(seq);
+                            self.finished = Some((a.slot, a.state));
                         }
                     }
                     Progress::TimedOut { step, event } => {

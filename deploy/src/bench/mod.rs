@@ -736,6 +736,15 @@ fn row6(quick: bool) -> Result<Value> {
         }
         tasks.push(json!({"task": format!("{t:?}"), "pipeline": lat(Latency::of_ns(&ns))}));
     }
+    let mut long = Vec::new();
+    let lengths: &[f64] = if quick {
+        &[1.0, 10.0]
+    } else {
+        &[1.0, 10.0, 60.0]
+    };
+    for &minutes in lengths {
+        long.push(long_demonstration(minutes)?);
+    }
     let s = Instant::now();
     let p = light_program(20, 10)?;
     let build_s = s.elapsed().as_secs_f64();
@@ -743,7 +752,60 @@ fn row6(quick: bool) -> Result<Value> {
     manyhands_shared::program::verify(&p).map_err(|e| anyhow::anyhow!(e))?;
     let verify_s = s.elapsed().as_secs_f64();
     Ok(
-        json!({"row": 6, "name": "teacher", "paper_tasks": tasks, "net_20_robots_200_states": {"build_s": build_s, "verify_s": verify_s}, "note": "pipeline = synthesis + import + states + classification + allocation + compilation; the 20-robot net is built and verified from synthetic machines (no demonstration needs 20 robots)"}),
+        json!({"row": 6, "name": "teacher", "paper_tasks": tasks, "long_demonstrations": long, "net_20_robots_200_states": {"build_s": build_s, "verify_s": verify_s}, "note": "pipeline = synthesis + import + states + classification + allocation + compilation; the 20-robot net is built and verified from synthetic machines (no demonstration needs 20 robots)"}),
+    )
+}
+
+/// Import (CSV parse and validation) + synchronisation + segmentation +
+/// classification of `minutes` of two-hand glove data: task 4's demonstration
+/// repeated end to end.
+fn long_demonstration(minutes: f64) -> Result<Value> {
+    use manyhands_teacher::classify::{AnswerSource, Answers, classify};
+    use manyhands_teacher::demo::{GloveLog, assemble, read_glove_csv, write_glove_csv};
+    use manyhands_teacher::features::Signals;
+    use manyhands_teacher::segment::propose;
+    use manyhands_teacher::synth::{DEFAULT_NOISE, SynthOptions, synthesize};
+    let s = synthesize(SynthOptions {
+        task: PaperTask::Task4,
+        seed: 1,
+        noise: DEFAULT_NOISE,
+    })?;
+    let end =
+        |v: &[manyhands_shared::teaching::GloveSample]| v.last().map(|x| x.t_ms).unwrap_or(0.0);
+    let span_ms = end(&s.log.left).max(end(&s.log.right)) + 35.0;
+    let reps = ((minutes * 60_000.0) / span_ms).ceil() as usize;
+    let mut log = GloveLog {
+        left: Vec::new(),
+        right: Vec::new(),
+    };
+    for k in 0..reps {
+        for (from, to) in [(&s.log.left, &mut log.left), (&s.log.right, &mut log.right)] {
+            to.extend(from.iter().map(|x| {
+                let mut y = x.clone();
+                y.t_ms += k as f64 * span_ms;
+                y
+            }));
+        }
+    }
+    let csv = write_glove_csv(&log);
+    let t = Instant::now();
+    let log = read_glove_csv(csv.as_bytes(), "bench")?;
+    let t_import = t.elapsed().as_secs_f64();
+    let data = assemble(log, None);
+    let t_sync = t.elapsed().as_secs_f64() - t_import;
+    let states = propose(&data);
+    let t_segment = t.elapsed().as_secs_f64() - t_import - t_sync;
+    let signals = Signals::new(&data);
+    let answers = Answers {
+        flipped: true,
+        flipped_from: AnswerSource::Flag,
+        slipped: false,
+        slipped_from: AnswerSource::Flag,
+    };
+    let c = classify(&signals, &states, answers);
+    let total = t.elapsed().as_secs_f64();
+    Ok(
+        json!({"minutes": minutes, "samples": data.left.len() + data.right.len(), "import_s": t_import, "sync_s": t_sync, "segment_s": t_segment, "classify_s": total - t_import - t_sync - t_segment, "total_s": total, "style": format!("{:?}", c.style)}),
     )
 }
 
@@ -806,6 +868,9 @@ pub fn markdown(r: &Value) -> String {
                 for t in row["paper_tasks"].as_array().into_iter().flatten() {
                     s.push_str(&format!("| 6 | teacher pipeline, {} | | {} ms | | {} ms | {} ms |\n",
                         t["task"].as_str().unwrap_or("?"), f(&(t["pipeline"]["p50_us"].as_f64().unwrap_or(0.0) / 1e3).into(), 1), f(&(t["pipeline"]["p50_us"].as_f64().unwrap_or(0.0) / 1e3).into(), 1), f(&(t["pipeline"]["p99_us"].as_f64().unwrap_or(0.0) / 1e3).into(), 1)));
+                }
+                for d in row["long_demonstrations"].as_array().into_iter().flatten() {
+                    s.push_str(&format!("| 6 | import+sync+segment+classify, {} min of two-hand data | | {} s | | | |\n", d["minutes"], f(&d["total_s"], 3)));
                 }
                 let n = &row["net_20_robots_200_states"];
                 s.push_str(&format!("| 6 | net of 20 robots × 10 states: build, verify | | {} ms, {} ms | | | |\n", f(&(n["build_s"].as_f64().unwrap_or(0.0) * 1e3).into(), 1), f(&(n["verify_s"].as_f64().unwrap_or(0.0) * 1e3).into(), 1)));
