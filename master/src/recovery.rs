@@ -176,8 +176,11 @@ fn reassign_or_abort(m: &mut Master, slot: u16, lost: &str) -> anyhow::Result<()
     let states = &m.program.machines[slot as usize].states;
     // A lost robot whose jaws hold the object keeps holding it (its motors brake):
     // no other robot can take that grip over, so its work cannot be handed on.
-    // (`current` is the state running or next to run: either way it starts gripping.)
-    let gripping = states.get(current as usize).is_some_and(|s| s.needs_grip);
+    // `current` is the state running or next to run: it may start gripping, or,
+    // running, be the grasp itself (its successor starts gripping: the jaws may be
+    // closing on the object already).
+    let needs = |i: u16| states.get(i as usize).is_some_and(|s| s.needs_grip);
+    let gripping = needs(current) || (m.coord.active(slot) == Some(current) && needs(current + 1));
     let spare = if m.cfg.policy.reassign && !gripping {
         spare_for(m, slot)
     } else {

@@ -268,8 +268,15 @@ impl Master {
         self.epoch = prior_epoch + 1;
         // Decisions not yet on disk when the old master died may have been heard:
         // numbers continue well past anything a batch could have held.
+        // One gap per master that opened the journal before: a master that died
+        // before syncing any decision of its own left no trace of its numbers but
+        // its `Opened` record.
         if self.seq > 0 {
-            self.seq += SEQ_GAP_ON_RESUME;
+            let masters = old
+                .iter()
+                .filter(|e| matches!(e.event, Event::Opened { .. }))
+                .count() as u64;
+            self.seq += SEQ_GAP_ON_RESUME * masters.max(1);
         }
         if !matches!(self.phase, Phase::Done { .. }) && self.seq > 0 {
             tracing::info!(

@@ -145,6 +145,8 @@ pub struct Control {
     awaiting: Option<u64>,
     /// The last state this agent finished (slot, state), reported or not.
     finished: Option<(u16, u16)>,
+    /// A hold that came while catching up: it stops the catching up too.
+    hold_catch_up: bool,
     active: Option<Active>,
     catch_up: VecDeque<(u16, u16)>,
     resume_after: Option<(u16, u16, u16, Option<StepBaseline>)>,
@@ -183,6 +185,7 @@ impl Control {
             last_master: Instant::now(),
             awaiting: None,
             finished: None,
+            hold_catch_up: false,
             active: None,
             catch_up: VecDeque::new(),
             resume_after: None,
@@ -221,7 +224,7 @@ impl Control {
     /// and grasp) moves while the master holds the rest of the fleet: the hold is
     /// for it.
     pub fn holding(&self) -> bool {
-        let catching_up = self.active.as_ref().is_some_and(|a| a.catch_up);
+        let catching_up = !self.hold_catch_up && self.active.as_ref().is_some_and(|a| a.catch_up);
         !self.ready || (self.held && !catching_up) || !self.master_ok()
     }
 
@@ -304,9 +307,17 @@ impl Control {
                     DecisionKind::Ack => {}
                     DecisionKind::Hold { reason } => {
                         tracing::info!(robot = %self.robot, %reason, "hold");
+                        // A hold that comes while this robot catches up is a new one
+                        // (another loss): it stops the catching up too.
+                        if self.active.as_ref().is_some_and(|a| a.catch_up) {
+                            self.hold_catch_up = true;
+                        }
                         self.held = true;
                     }
-                    DecisionKind::Resume => self.held = false,
+                    DecisionKind::Resume => {
+                        self.held = false;
+                        self.hold_catch_up = false;
+                    }
                     DecisionKind::Resync {
                         robot,
                         slot,
@@ -317,6 +328,7 @@ impl Control {
                         baseline,
                     } if robot == self.robot => {
                         tracing::info!(robot = %self.robot, slot, state, step, catch_up = ?catch_up, "resync");
+                        self.hold_catch_up = false;
                         let same = self.ready
                             && self.slot == Some(slot)
                             && catch_up.is_empty()

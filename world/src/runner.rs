@@ -113,7 +113,8 @@ pub struct Timing {
     /// Share of tick time in IPC and waiting for controllers.
     pub ipc_share: f64,
     /// Per tick, from publishing the sensors to having every controller's answer
-    /// (lockstep: the control loop's round trip through the agents), µs: median.
+    /// (lockstep and paced clocks, ticks every controller answered in time: the
+    /// control loop's round trip through the agents), µs: median.
     pub tick_round_trip_p50_us: f64,
     /// The same, 99th percentile.
     pub tick_round_trip_p99_us: f64,
@@ -398,6 +399,7 @@ pub fn run(
             break;
         }
         let tick = world.tick;
+        let mut answered_at: Option<Instant> = None;
         let t0 = Instant::now();
         let frames = world.sense();
         let t1 = Instant::now();
@@ -426,6 +428,7 @@ pub fn run(
                         .iter()
                         .any(|l| l.flags & answer_flags::AWAITING != 0);
                     if all_answered && agreed && !awaiting {
+                        answered_at = Some(Instant::now());
                         break;
                     }
                     if Instant::now() >= deadline {
@@ -470,11 +473,15 @@ pub fn run(
         {
             let due = prev_tick_at + Duration::from_secs_f64(DT_S as f64);
             loop {
+                // Keep reading answers: a lagging controller that answers this tick
+                // is waited for again from the next one.
+                poll(&mut links, tick)?;
+                reap(&mut links, world, false, &mut reap_at)?;
                 let now = Instant::now();
-                if now >= due {
+                if now >= due || stop.load(Ordering::Relaxed) {
                     break;
                 }
-                wait(due - now)?;
+                wait((due - now).min(Duration::from_millis(5)))?;
             }
         }
         prev_tick_at = Instant::now();
@@ -518,7 +525,11 @@ pub fn run(
         let t3 = Instant::now();
         physics_ns += (t1 - t0).as_nanos() + (t3 - t2).as_nanos();
         ipc_ns += (t2 - t1).as_nanos();
-        round_trips_ns.push((t2 - t1).as_nanos() as u64);
+        // The control loop's round trip: only ticks every controller answered in
+        // time, without the clock's pacing.
+        if let Some(a) = answered_at {
+            round_trips_ns.push((a - t1).as_nanos() as u64);
+        }
     }
     let wall_s = started.elapsed().as_secs_f64();
     let ticks = world.tick - first_tick;

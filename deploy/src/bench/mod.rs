@@ -663,7 +663,9 @@ fn row4(work: &Path, sizes: &Sizes) -> Result<Value> {
             let mut held = Vec::new();
             for (_, log) in &fleet.agents[1..] {
                 let l = wait_line(log, "held ", Duration::from_secs(10))?;
-                held.push(l[5..].trim().parse::<u64>().unwrap_or(0));
+                held.push(l["held ".len()..].trim().parse::<u64>().with_context(|| {
+                    format!("a light agent's hold line {l:?} in {}", log.display())
+                })?);
             }
             samples.push(held.into_iter().max().unwrap_or(t0).saturating_sub(t0));
             if sig == Signal::SIGSTOP {

@@ -27,15 +27,27 @@ pub struct TimelineArgs {
 /// Runs `fleet timeline`.
 pub fn timeline(a: TimelineArgs) -> Result<ExitCode> {
     if !a.run_dir.join("journal.mhj").exists() {
+        let trials = a.run_dir.join("trial-0").exists();
         anyhow::bail!(
-            "{} is not a run directory (no journal.mhj)",
-            a.run_dir.display()
+            "{} is not a run directory (no journal.mhj){}",
+            a.run_dir.display(),
+            if trials {
+                "; it holds trials: give one of its trial-* directories"
+            } else {
+                ""
+            }
         );
     }
     let t = Timeline::read(&a.run_dir)?;
     let out = a.out.clone().unwrap_or_else(|| a.run_dir.join("timeline"));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let trace = chrome::merge(&chrome::files(&a.run_dir)?)?;
+    // Without traces (a run made without them) the picture and summary still come
+    // from the journal; the merged trace is then empty.
+    let files = chrome::files(&a.run_dir).unwrap_or_else(|e| {
+        eprintln!("fleet timeline: {e:#}; the merged trace will be empty");
+        Vec::new()
+    });
+    let trace = chrome::merge(&files)?;
     let write = |name: &str, text: String| -> Result<PathBuf> {
         let p = out.join(name);
         manyhands_shared::fsutil::write_atomic(&p, text.as_bytes())

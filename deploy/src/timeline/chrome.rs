@@ -54,7 +54,12 @@ fn micros(ts: &str) -> Option<i64> {
     let (hms, frac) = time.split_once('.').unwrap_or((time, "0"));
     let mut h = hms.split(':').map(|x| x.parse::<i64>().ok());
     let (hh, mm, ss) = (h.next()??, h.next()??, h.next()??);
-    let frac_us: i64 = format!("{frac:0<6}")[..6].parse().ok()?;
+    // Microseconds from the fraction's digits only (never slicing inside a char).
+    if !frac.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    let digits: String = frac.chars().chain(std::iter::repeat('0')).take(6).collect();
+    let frac_us: i64 = digits.parse().ok()?;
     // Days from the civil date (Howard Hinnant's algorithm).
     let y = if m <= 2 { y - 1 } else { y };
     let era = y.div_euclid(400);
@@ -201,5 +206,10 @@ mod tests {
             Some(1_797_194_835_042_282)
         );
         assert_eq!(micros("garbage"), None);
+        assert_eq!(
+            micros("2026-12-13T20:47:15.12345é"),
+            None,
+            "no panic on a multi-byte fraction"
+        );
     }
 }

@@ -24,7 +24,7 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 
 use manyhands_shared::journal::{Event, read};
-use manyhands_shared::program::FleetProgram;
+use manyhands_shared::program::{FleetProgram, Sync as Requirement};
 use manyhands_shared::protocol::{DecisionKind, ReportKind};
 
 /// One state of one robot, robot time.
@@ -62,7 +62,7 @@ pub struct Sync {
     pub seq: u64,
     /// Robot time of the first authorized state's start, s.
     pub at_s: f64,
-    /// Whether it started several robots together.
+    /// Whether it started states the program requires to start together.
     pub joint: bool,
     /// Who waited, and how long.
     pub waits: Vec<Wait>,
@@ -111,6 +111,7 @@ impl Timeline {
         // Authorized, not yet started: (slot, state) -> index in `syncs`.
         let mut pending: BTreeMap<(u16, u16), usize> = BTreeMap::new();
         let mut last_s = 0.0f64;
+        let mut served: BTreeMap<u16, String> = BTreeMap::new();
         for e in entries {
             match &e.event {
                 Event::Decision(d) => match &d.kind {
@@ -118,7 +119,16 @@ impl Timeline {
                         t.syncs.push(Sync {
                             seq: d.seq,
                             at_s: f64::NAN,
-                            joint: list.len() > 1,
+                            joint: program.syncs.iter().any(|sy| match sy {
+                                Requirement::Together { states } => {
+                                    states
+                                        .iter()
+                                        .filter(|st| list.iter().any(|a| (a.slot, a.state) == **st))
+                                        .count()
+                                        > 1
+                                }
+                                _ => false,
+                            }),
                             waits: Vec::new(),
                         });
                         for a in list {
@@ -128,8 +138,22 @@ impl Timeline {
                     DecisionKind::Hold { reason } => t.holds.push((last_s, reason.clone())),
                     _ => {}
                 },
-                Event::SlotServed { robot, .. } if !t.robots.contains(robot) => {
-                    t.robots.push(robot.clone());
+                Event::SlotServed { slot, robot } => {
+                    if !t.robots.contains(robot) {
+                        t.robots.push(robot.clone());
+                    }
+                    // Handed over: the lost robot's running state ends there.
+                    if let Some(before) = served.insert(*slot, robot.clone())
+                        && before != *robot
+                    {
+                        for s in t
+                            .spans
+                            .iter_mut()
+                            .filter(|s| s.robot == before && s.end_s.is_none())
+                        {
+                            s.end_s = Some(last_s);
+                        }
+                    }
                 }
                 Event::Report(r) => {
                     let now = r.time_ns as f64 / 1e9;

@@ -120,10 +120,14 @@ fn draw<DB: DrawingBackend>(
         BLACK,
     ))
     .map_err(e)?;
-    let step = [0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0]
+    // A round step giving at most a dozen ticks, whatever the run's length.
+    let raw = end / 10.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
         .into_iter()
+        .map(|m| m * mag)
         .find(|s| end / s <= 12.0)
-        .unwrap_or(100.0);
+        .unwrap_or(10.0 * mag);
     let mut s = 0.0;
     while s <= end + 1e-9 {
         root.draw(&PathElement::new(
