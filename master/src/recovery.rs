@@ -23,6 +23,10 @@ use manyhands_shared::protocol::DecisionKind;
 
 use crate::server::{Master, Phase, Stage};
 
+/// How long a reassignment waits for an idle robot to be there (joined, its
+/// heartbeat fresh) before it aborts.
+const SPARE_WAIT: std::time::Duration = std::time::Duration::from_secs(5);
+
 /// Waits for every robot of the program; starts the run when all are there.
 pub(crate) fn assemble(m: &mut Master, deadline: Instant) -> anyhow::Result<()> {
     let missing: Vec<String> = m
@@ -186,6 +190,19 @@ fn reassign_or_abort(m: &mut Master, slot: u16, lost: &str) -> anyhow::Result<()
     } else {
         None
     };
+    // A spare may still be joining (a loss right at the start): look again shortly,
+    // for a while, still taking the lost robot back should it return.
+    if spare.is_none()
+        && m.cfg.policy.reassign
+        && !gripping
+        && let Phase::Recovering { since, stage, .. } = &mut m.phase
+        && since.elapsed() < SPARE_WAIT
+    {
+        *stage = Stage::AwaitRejoin {
+            until: Instant::now() + std::time::Duration::from_millis(50),
+        };
+        return Ok(());
+    }
     if let Some(spare) = spare {
         // Replay every state since the robot last had nothing to do with the object:
         // back from the current state over the states that start without the grip

@@ -347,7 +347,9 @@ fn first_state(task: &str) -> &'static str {
 fn reassigned(task: &str) {
     let (victim, _, _, _) = target(task);
     let fault = format!(
-        "target = \"{victim}\"\nsignal = \"KILL\"\nin_state = \"{}\"\nafter_s = 0.05",
+        // At once: in lockstep the approach lasts only tens of milliseconds of wall
+        // time, and a robot lost in its grasp is not replaced (its jaws may hold).
+        "target = \"{victim}\"\nsignal = \"KILL\"\nin_state = \"{}\"\nafter_s = 0.0",
         first_state(task)
     );
     let r = run_case(&Case {
@@ -365,7 +367,9 @@ fn reassigned(task: &str) {
         handed
             .iter()
             .any(|h| h["from"] == victim && h["to"] == spare),
-        "the spare took over: {handed:?}"
+        "the spare took over: {handed:?} ({} / {:?})",
+        r["closed_reason"],
+        r["faults"]
     );
     succeeded(&r);
 }
