@@ -169,6 +169,20 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         r.restart = restart;
     }
     mark_current(&dir);
+    // What the teacher decided, and where the program went.
+    if !a.json {
+        eprintln!("{}: the teacher's allocation", prepared.program.task.name);
+        for line in &prepared.program.explanation {
+            eprintln!("  {line}");
+        }
+        let (_, hash) = manyhands_shared::program::encode_program(&prepared.program);
+        eprintln!(
+            "program {} ({} robot(s)) in {}",
+            hash.short(),
+            prepared.program.robots.len(),
+            prepared.program_path.display()
+        );
+    }
     let timeout = Duration::from_secs_f64(a.timeout_s);
     let Some(trials) = a.trials else {
         let trial = Trial {
