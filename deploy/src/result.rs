@@ -70,11 +70,9 @@ pub fn from_journal(path: &Path, program: &FleetProgram) -> anyhow::Result<FromJ
         .all(|(i, e)| e.seq == i as u64 + 1);
     let name = |slot: u16, state: u16| {
         program
-            .machines
-            .get(slot as usize)
-            .and_then(|m| m.states.get(state as usize))
-            .map(|s| s.name.clone())
+            .state_name(slot, state)
             .unwrap_or_default()
+            .to_string()
     };
     let mut auth_at: std::collections::BTreeMap<(u16, u16), f64> = Default::default();
     let mut served: std::collections::BTreeMap<u16, String> = Default::default();

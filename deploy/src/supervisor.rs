@@ -491,11 +491,8 @@ impl Supervisor {
     fn state_name(&self, slot: u16, state: u16) -> Option<String> {
         self.plan
             .program
-            .machines
-            .get(slot as usize)?
-            .states
-            .get(state as usize)
-            .map(|s| s.name.clone())
+            .state_name(slot, state)
+            .map(str::to_string)
     }
 
     fn on_decisions(&mut self) {

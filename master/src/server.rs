@@ -255,7 +255,26 @@ impl Master {
                         *s = robot.clone();
                     }
                 }
-                Event::Report(r) => self.track(r),
+                Event::Report(r) => {
+                    // Who had joined, and the reports already taken (later copies
+                    // are stale): a running agent does not join again.
+                    let info = self.registry.entry(&r.robot, "");
+                    if r.incarnation > info.incarnation {
+                        info.incarnation = r.incarnation;
+                        info.report_seq = r.seq;
+                    } else if r.incarnation == info.incarnation {
+                        info.report_seq = info.report_seq.max(r.seq);
+                    }
+                    if let ReportKind::Joined {
+                        robot_type, slot, ..
+                    } = &r.kind
+                    {
+                        info.robot_type = robot_type.clone();
+                        info.joined = true;
+                        info.joined_slot = *slot;
+                    }
+                    self.track(r)
+                }
                 Event::Closed { completed, reason } => {
                     self.phase = Phase::Done {
                         completed: *completed,
@@ -359,13 +378,7 @@ impl Master {
         tracing::info!(run, seq = d.seq, kind = ?d.kind, "decision");
         if let DecisionKind::Authorize(list) = &d.kind {
             for a in list {
-                let state = self
-                    .program
-                    .machines
-                    .get(a.slot as usize)
-                    .and_then(|m| m.states.get(a.state as usize))
-                    .map(|s| s.name.as_str())
-                    .unwrap_or("?");
+                let state = self.program.state_name(a.slot, a.state).unwrap_or("?");
                 tracing::info!(run, robot = %a.robot, state, slot = a.slot, seq = d.seq, "authorized");
             }
         }

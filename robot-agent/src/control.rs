@@ -509,6 +509,13 @@ impl Control {
                 self.active = Some(a);
             }
         }
+        self.answered_tick = Some(stamp.tick);
+        (cmd, self.answer(stamp, self.flags()))
+    }
+
+    /// What the agent tells the world with every answer: ready, standing by (no
+    /// slot), awaiting the master's reply to a completion, done.
+    fn flags(&self) -> u32 {
         let mut flags = 0;
         if self.ready {
             flags |= answer_flags::READY;
@@ -519,27 +526,13 @@ impl Control {
         if self.awaiting.is_some() && self.master_ok() {
             flags |= answer_flags::AWAITING;
         }
-        self.answered_tick = Some(stamp.tick);
-        (
-            cmd,
-            Answer {
-                stamp,
-                decision_seq: self.decision_seq,
-                flags,
-                pid: std::process::id(),
-            },
-        )
+        if self.ending.is_some() {
+            flags |= answer_flags::DONE;
+        }
+        flags
     }
 
-    /// The answer to a start-gate frame: flags only.
-    pub fn gate_answer(&self, stamp: manyhands_basic_nodes::payload::Stamp) -> Answer {
-        let mut flags = 0;
-        if self.ready {
-            flags |= answer_flags::READY;
-        }
-        if self.slot.is_none() {
-            flags |= answer_flags::STANDBY;
-        }
+    fn answer(&self, stamp: manyhands_basic_nodes::payload::Stamp, flags: u32) -> Answer {
         Answer {
             stamp,
             decision_seq: self.decision_seq,
@@ -548,29 +541,18 @@ impl Control {
         }
     }
 
+    /// The answer to a start-gate frame: whether the agent is ready, nothing else.
+    pub fn gate_answer(&self, stamp: manyhands_basic_nodes::payload::Stamp) -> Answer {
+        self.answer(
+            stamp,
+            self.flags() & (answer_flags::READY | answer_flags::STANDBY),
+        )
+    }
+
     /// The answer to re-send for the tick already answered (after a decision came in).
     pub fn reanswer(&self) -> Option<Answer> {
-        self.answered_tick.map(|_| {
-            let mut flags = 0;
-            if self.ready {
-                flags |= answer_flags::READY;
-            }
-            if self.slot.is_none() {
-                flags |= answer_flags::STANDBY;
-            }
-            if self.awaiting.is_some() && self.master_ok() {
-                flags |= answer_flags::AWAITING;
-            }
-            if self.ending.is_some() {
-                flags |= answer_flags::DONE;
-            }
-            Answer {
-                stamp: self.last_stamp,
-                decision_seq: self.decision_seq,
-                flags,
-                pid: std::process::id(),
-            }
-        })
+        self.answered_tick
+            .map(|_| self.answer(self.last_stamp, self.flags()))
     }
 
     /// Latest decision seen.

@@ -658,7 +658,7 @@ fn row4(work: &Path, sizes: &Sizes) -> Result<Value> {
                 }
                 std::thread::sleep(Duration::from_millis(5));
             }
-            let t0 = peer_unix_ns();
+            let t0 = peer::unix_ns();
             fleet.agents[0].0.signal(sig);
             let mut held = Vec::new();
             for (_, log) in &fleet.agents[1..] {
@@ -676,13 +676,6 @@ fn row4(work: &Path, sizes: &Sizes) -> Result<Value> {
         out[name] = lat(Latency::of_ns(&samples));
     }
     Ok(out)
-}
-
-fn peer_unix_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos() as u64)
-        .unwrap_or(0)
 }
 
 fn row5(work: &Path, sizes: &Sizes) -> Result<Value> {

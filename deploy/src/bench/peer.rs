@@ -97,7 +97,8 @@ pub fn main(a: PeerArgs) -> Result<std::process::ExitCode> {
     Ok(std::process::ExitCode::SUCCESS)
 }
 
-fn unix_ns() -> u64 {
+/// Wall clock, ns since the Unix epoch (the fault bench compares it across processes).
+pub(crate) fn unix_ns() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_nanos() as u64)

@@ -96,11 +96,8 @@ impl Timeline {
     pub fn of(program: &FleetProgram, entries: &[manyhands_shared::journal::Entry]) -> Timeline {
         let name = |slot: u16, state: u16| {
             program
-                .machines
-                .get(slot as usize)
-                .and_then(|m| m.states.get(state as usize))
-                .map(|s| s.name.clone())
-                .unwrap_or_else(|| format!("state {state}"))
+                .state_name(slot, state)
+                .map_or_else(|| format!("state {state}"), str::to_string)
         };
         let mut t = Timeline {
             robots: program.robots.iter().map(|r| r.id.clone()).collect(),

@@ -79,6 +79,15 @@ impl FleetProgram {
         self.robots.iter().position(|r| r.id == id)
     }
 
+    /// The name of state `state` of slot `slot`'s machine, if there is one.
+    pub fn state_name(&self, slot: u16, state: u16) -> Option<&str> {
+        self.machines
+            .get(slot as usize)?
+            .states
+            .get(state as usize)
+            .map(|s| s.name.as_str())
+    }
+
     /// The state machine of the robot with this id.
     pub fn machine(&self, id: &str) -> Option<&StateMachine> {
         self.robot_index(id).map(|i| &self.machines[i])
