@@ -9,7 +9,7 @@ use std::time::Duration;
 use manyhands_shared::journal::{Event, read};
 use manyhands_shared::program::decode_program;
 use manyhands_shared::protocol::{DecisionKind, ReportKind};
-use manyhands_tests::{assert_clean, fleet, fleet_lock, free_port, read_json, run_id};
+use manyhands_tests::{assert_clean, fleet, fleet_lock, free_port, read_json, run_id, teacher};
 
 /// One authorization as the journal recorded it.
 #[derive(Debug, Clone)]
@@ -120,29 +120,35 @@ impl Journal {
     }
 }
 
+/// `fleet run TARGET --json EXTRA…` into `dir/run`, with its own port and run id;
+/// returns what it printed and the run id.
+fn fleet_run(dir: &Path, target: &str, extra: &[&str]) -> (manyhands_tests::Output, String) {
+    let out = dir.join("run");
+    let run = run_id(target.rsplit('/').next().unwrap_or(target));
+    let port = free_port().to_string();
+    let mut args = vec![
+        "run",
+        target,
+        "--json",
+        "--out",
+        out.to_str().expect("utf-8 path"),
+        "--run-id",
+        &run,
+        "--port",
+        &port,
+        "--timeout-s",
+        "240",
+    ];
+    args.extend_from_slice(extra);
+    (fleet(&args, Duration::from_secs(300)), run)
+}
+
 /// Runs `task` with its own port and run id; returns the result and the run dir.
 fn run_task(task: &str) -> (serde_json::Value, tempfile::TempDir) {
     let _guard = fleet_lock();
     let dir = tempfile::tempdir().expect("temp dir");
     let out = dir.path().join("run");
-    let run = run_id(task);
-    let port = free_port().to_string();
-    let o = fleet(
-        &[
-            "run",
-            task,
-            "--json",
-            "--out",
-            out.to_str().expect("utf-8 path"),
-            "--run-id",
-            &run,
-            "--port",
-            &port,
-            "--timeout-s",
-            "240",
-        ],
-        Duration::from_secs(300),
-    );
+    let (o, run) = fleet_run(dir.path(), task, &[]);
     o.assert_success();
     let printed: serde_json::Value =
         serde_json::from_str(&o.stdout).expect("--json prints the result");
@@ -239,4 +245,52 @@ fn task4_each_hand_one_robot_and_they_pull_out_together() {
         j.auth("lift-2", "searching vertical").decision
             > j.auth("lift-1", "hold vertical").decision
     );
+}
+
+/// The support is what makes task 2 work: the same demonstration answered "the
+/// object did not slip" compiles to the lift robot alone, and on task 2's floor its
+/// flip drags the scale's pivot away instead of tipping it over.
+#[test]
+fn task2_without_the_support_the_scale_slides_away() {
+    let _guard = fleet_lock();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let demo = dir.path().join("demo");
+    teacher(&[
+        "synth",
+        "--task",
+        "task2",
+        "--out",
+        demo.to_str().expect("utf-8 path"),
+    ])
+    .assert_success();
+    let states = demo.join("states.toml");
+    let text = std::fs::read_to_string(&states).expect("states");
+    assert!(
+        text.contains("slipped = true"),
+        "task 2's answer: it slipped"
+    );
+    std::fs::write(&states, text.replace("slipped = true", "slipped = false")).expect("write");
+    let (o, run) = fleet_run(
+        dir.path(),
+        demo.to_str().expect("utf-8 path"),
+        &["--scene", "task2"],
+    );
+    let r = read_json(&dir.path().join("run/result.json"));
+    assert!(!o.status.success(), "the run reports failure: {r:#}");
+    let ids: Vec<&str> = r["robots"]
+        .as_array()
+        .expect("robots")
+        .iter()
+        .map(|x| x["id"].as_str().expect("id"))
+        .collect();
+    assert_eq!(ids, ["lift-1"], "no support robot was allocated");
+    assert_eq!(r["world"]["success"], false, "the flip failed: {r:#}");
+    let shift = r["world"]["predicate"]["last"]["pivot_shift_m"]
+        .as_f64()
+        .expect("pivot shift");
+    assert!(
+        shift > 0.08,
+        "the scale's pivot slid away ({shift:.3} m): the floor is too slippery to flip it unsupported"
+    );
+    assert_clean(&run);
 }

@@ -167,11 +167,12 @@ pub fn build(p: &mut Physics, o: &ObjectPlacement, support_z_m: f32) -> Object {
                     center: Vector::new(0.0, -0.175, 0.005),
                     half: Vector::new(0.10, 0.015, 0.01),
                 },
-                // At the far bottom edge, on the line a flip pivots about.
+                // At the far corner, on the far rim's line: 1.8 cm from the edge a
+                // flip pivots about, so a support pinning it barely fights the flip.
                 Part {
                     name: "corner tab",
-                    center: Vector::new(0.16, 0.175, -0.015),
-                    half: Vector::new(0.02, 0.015, 0.01),
+                    center: Vector::new(0.175, 0.175, 0.005),
+                    half: Vector::new(0.015, 0.015, 0.01),
                 },
             ];
             let (h, features) = body(

@@ -3,7 +3,7 @@
 //!
 //! ```toml
 //! task = "task1"              # which success predicate applies
-//! floor_friction = 0.6        # task 2's floor is slippery (0.08)
+//! floor_friction = 0.6        # task 2's floor is slippery (0.12)
 //! [table]                     # optional
 //! center_m = [0.6, 0.0]
 //! half_extents_m = [0.12, 0.3]

@@ -20,10 +20,12 @@ use crate::objects::Object;
 use crate::physics::Physics;
 
 /// How far the flip's pivot line may move for task 2 to count as "without sliding
-/// away", metres. The support pins a corner tab 3 cm inboard of the pivot line, so
-/// even a well-supported flip turns about the pin and moves the line by up to about
-/// 6 cm; an unsupported flip on the slippery floor drags it by tens of centimetres
-/// (`world/tests`, `unsupported_flip_slides`).
+/// away", metres. The support pins a corner tab that sits on the far rim, 1.8 cm
+/// from the pivot line, so even a well-supported flip turns about the pin and moves
+/// the line by up to about 3 cm, and the support's jaws centring the tab when they
+/// close move the scale by up to the robot's misplacement (2 cm); an unsupported flip
+/// on task 2's slippery floor drags it by 20–30 cm (`tests/tests/fleet_run.rs`,
+/// `task2_without_the_support_the_scale_slides_away`).
 pub const PIVOT_SLIDE_M: f32 = 0.08;
 
 /// Ticks a predicate must hold for (1 s at 100 Hz).
