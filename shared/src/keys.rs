@@ -206,6 +206,12 @@ pub fn agent_node(robot: &str) -> String {
     format!("agent-{robot}")
 }
 
+/// iceoryx2 node name of the thread of robot `robot`'s agent that wakes its control
+/// loop (a second node of the same process).
+pub fn waker_node(robot: &str) -> String {
+    format!("waker-{robot}")
+}
+
 /// iceoryx2 node name of the world.
 pub const WORLD_NODE: &str = "world";
 

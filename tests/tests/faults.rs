@@ -31,7 +31,7 @@ fn target(task: &str) -> Target {
             "lift-1",
             "flip",
             &[("lift-1", "lift"), ("parallel-1", "parallel")],
-            ("lift-2", "lift"),
+            ("parallel-2", "parallel"),
         ),
         "task3" => (
             "lift-2",
@@ -56,6 +56,14 @@ struct Case<'a> {
     master_restart: bool,
     spares: bool,
     fault: String,
+    /// The robot the fault hits, when not the task's usual victim.
+    victim: Option<&'a str>,
+}
+
+impl Case<'_> {
+    fn victim(&self) -> &str {
+        self.victim.unwrap_or(target(self.task).0)
+    }
 }
 
 fn manifest(c: &Case) -> String {
@@ -171,7 +179,7 @@ fn run_case(c: &Case) -> Value {
         )
     });
     assert_eq!(r, read_json(&out.join("result.json")));
-    let (victim, _, _, _) = target(c.task);
+    let victim = c.victim();
 
     // The fault was injected and detected.
     let sup = r["supervisor"].as_array().expect("supervisor events");
@@ -271,8 +279,25 @@ fn run_case(c: &Case) -> Value {
             held_windows += 1;
         }
     }
-    let others = r["robots"].as_array().expect("robots").len() > 1;
-    if others && c.name != "master" {
+    // Another robot that was working when the fault came must have held. One not
+    // yet authorized anything (a loss right at the start) had nothing to hold.
+    let mut first_hold = None;
+    let mut working_before = false;
+    for e in &journal.entries {
+        if let Event::Decision(d) = &e.event {
+            match &d.kind {
+                DecisionKind::Hold { .. } if first_hold.is_none() => first_hold = Some(d.seq),
+                DecisionKind::Authorize(list) if first_hold.is_none() => {
+                    let slots = &r["robots"];
+                    working_before |= list
+                        .iter()
+                        .any(|a| slots[a.slot as usize]["id"].as_str() != Some(victim));
+                }
+                _ => {}
+            }
+        }
+    }
+    if working_before && c.name != "master" {
         assert!(held_windows > 0, "the other robots held: {holding:#?}");
     }
     assert_eq!(r["world"]["dropped"], false, "nothing was dropped");
@@ -284,9 +309,8 @@ fn run_case(c: &Case) -> Value {
 /// above: nothing dropped, the others held still, the journal whole). The world's
 /// predicate is printed, not asserted: resuming a flip or a lift after a hold of
 /// seconds succeeds in most runs but not all (the timing of a fault against the
-/// physics is wall-clock and varies run to run; task 2 fails about one run in five
-/// even without a fault — see the README), and the fault-free end-to-end tests
-/// assert it, deterministically.
+/// physics is wall-clock and varies run to run), and the fault-free end-to-end
+/// tests assert it, deterministically.
 fn succeeded(r: &Value) {
     assert_eq!(
         r["program_completed"], true,
@@ -315,6 +339,7 @@ fn restarted(task: &str) {
         master_restart: false,
         spares: false,
         fault: kill_in(task),
+        victim: None,
     });
     succeeded(&r);
     assert!(
@@ -335,22 +360,23 @@ fn restarted(task: &str) {
     );
 }
 
-/// The victim's first state: before it has anything in its jaws.
-fn first_state(task: &str) -> &'static str {
-    if task == "task4" {
-        "searching vertical"
-    } else {
-        "approach"
+/// The robot a reassignment test loses, and its first state (before it has
+/// anything in its jaws): task 2 loses its support, whose spare waits on the far
+/// side; the other tasks lose their usual victim.
+fn reassign_victim(task: &str) -> (&'static str, &'static str) {
+    match task {
+        "task2" => ("parallel-1", "support approach"),
+        "task4" => ("lift-2", "searching vertical"),
+        _ => (target(task).0, "approach"),
     }
 }
 
 fn reassigned(task: &str) {
-    let (victim, _, _, _) = target(task);
+    let (victim, state) = reassign_victim(task);
     let fault = format!(
         // At once: in lockstep the approach lasts only tens of milliseconds of wall
         // time, and a robot lost in its grasp is not replaced (its jaws may hold).
-        "target = \"{victim}\"\nsignal = \"KILL\"\nin_state = \"{}\"\nafter_s = 0.0",
-        first_state(task)
+        "target = \"{victim}\"\nsignal = \"KILL\"\nin_state = \"{state}\"\nafter_s = 0.0"
     );
     let r = run_case(&Case {
         task,
@@ -360,6 +386,7 @@ fn reassigned(task: &str) {
         master_restart: false,
         spares: true,
         fault,
+        victim: Some(victim),
     });
     let (_, _, _, (spare, _)) = target(task);
     let handed = r["handovers"].as_array().expect("handovers");
@@ -383,6 +410,7 @@ fn gripping_not_reassigned(task: &str) {
         master_restart: false,
         spares: true,
         fault: kill_in(task),
+        victim: None,
     });
     assert_eq!(r["program_completed"], false);
     let why = r["closed_reason"].as_str().expect("reason");
@@ -401,6 +429,7 @@ fn aborted(task: &str) {
         master_restart: false,
         spares: false,
         fault: kill_in(task),
+        victim: None,
     });
     assert_eq!(r["program_completed"], false);
     let why = r["closed_reason"].as_str().expect("reason");
@@ -423,6 +452,7 @@ fn master_killed(task: &str) {
         master_restart: true,
         spares: false,
         fault,
+        victim: None,
     });
     succeeded(&r);
     assert_eq!(
@@ -444,6 +474,7 @@ fn frozen(task: &str) {
         master_restart: false,
         spares: false,
         fault,
+        victim: None,
     });
     let faults: Vec<&str> = r["faults"]
         .as_array()
@@ -470,6 +501,7 @@ fn partitioned(task: &str) {
         master_restart: false,
         spares: false,
         fault,
+        victim: None,
     });
     let faults: Vec<&str> = r["faults"]
         .as_array()
@@ -519,13 +551,19 @@ macro_rules! task_faults {
 
 task_faults!(task1, "task1");
 
-/// Only task 1's spare can redo the lost robot's work from where it stands (the far
-/// side of the briefcase, nothing in its way); in the other paper scenes the lost
-/// robot's body or the table stands where the spare would have to grasp (see the
-/// README's "Reassignment").
+/// A lost robot's work goes to a spare where the spare can reach the lost robot's
+/// grasp from where it stands: task 1's spare on the far side of the briefcase,
+/// task 2's spare support on the far side of the scale (the flipped scale comes to
+/// rest leaning on it). In tasks 3 and 4 the lost robot's own body stands where its
+/// spare would have to grasp (see the README's "Reassignment").
 #[test]
 fn task1_killed_agent_work_goes_to_a_spare() {
     reassigned("task1");
+}
+
+#[test]
+fn task2_killed_support_work_goes_to_a_spare() {
+    reassigned("task2");
 }
 task_faults!(task2, "task2");
 task_faults!(task3, "task3");

@@ -21,14 +21,14 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use manyhands_basic_nodes::config::{node, reap_dead_nodes};
+use manyhands_basic_nodes::config::{census, node};
 use manyhands_basic_nodes::iceoryx2::prelude::*;
 use manyhands_basic_nodes::payload::{
     BaseCommand, CommandFrame, GATE_TICK, GripperCommand, LiftCommand, answer_flags, hold_reason,
 };
 use manyhands_basic_nodes::services::drain;
 use manyhands_basic_nodes::{PortError, RobotNodes};
-use manyhands_shared::keys::{WORLD_NODE, agent_node};
+use manyhands_shared::keys::{WORLD_NODE, agent_node, waker_node};
 use serde::Serialize;
 
 use crate::robot::HOLD_AFTER_MISSED_TICKS;
@@ -134,6 +134,8 @@ pub struct Report {
 struct Link {
     attached: bool,
     dead: bool,
+    /// Its node was seen alive since it last died.
+    seen_alive: bool,
     lagging: bool,
     answered: Option<u64>,
     seq: u64,
@@ -204,6 +206,7 @@ pub fn run(
             Ok(Link {
                 attached: false,
                 dead: false,
+                seen_alive: false,
                 lagging: false,
                 answered: None,
                 seq: 0,
@@ -238,7 +241,11 @@ pub fn run(
                 })?,
         );
     }
-    let agent_names: Vec<String> = world.robots.iter().map(|r| agent_node(&r.id)).collect();
+    let agent_names: Vec<(String, String)> = world
+        .robots
+        .iter()
+        .map(|r| (agent_node(&r.id), waker_node(&r.id)))
+        .collect();
 
     let mut reap_at = Instant::now();
     // Reads every robot's latest answer and commands; returns whether anything came.
@@ -299,10 +306,20 @@ pub fn run(
             return Ok(());
         }
         *reap_at = Instant::now();
-        for name in reap_dead_nodes(&cfg.run)? {
-            if let Some(i) = agent_names.iter().position(|n| *n == name) {
+        // A controller died when a node of its process (the agent's, or its waker's)
+        // is listed dead, or when its node, seen alive, is gone: iceoryx2 may have
+        // removed a dead node's resources before the world looked (a process opening
+        // a service the dead node used does).
+        let c = census(&cfg.run)?;
+        for (i, (name, waker)) in agent_names.iter().enumerate() {
+            let alive = c.alive.contains(name);
+            links[i].seen_alive |= alive || links[i].attached;
+            let died =
+                c.dead.contains(name) || c.dead.contains(waker) || (links[i].seen_alive && !alive);
+            if died && !links[i].dead {
                 links[i].dead = true;
                 links[i].attached = false;
+                links[i].seen_alive = false;
                 set_hold(world, links, i, hold_reason::CONTROLLER_DEAD);
             }
         }

@@ -25,6 +25,10 @@ pub fn run_config(run: &str) -> Result<Config, PortError> {
     let path = Path::new(root.as_bytes())
         .map_err(|e| PortError::Config(format!("root {root:?}: {e:?}")))?;
     cfg.global.set_root_path(&path);
+    // Dead nodes are the world's to find (it holds their robots) and reap: left to
+    // iceoryx2, any node created or dropped meanwhile would remove them unseen.
+    cfg.global.node.cleanup_dead_nodes_on_creation = false;
+    cfg.global.node.cleanup_dead_nodes_on_destruction = false;
     Ok(cfg)
 }
 
@@ -44,39 +48,35 @@ pub fn node(run: &str, name: &str) -> Result<Node<ipc::Service>, PortError> {
         })
 }
 
-/// Names of the nodes of run `run` whose processes died; their stale resources are
-/// removed on the way, so the survivors' services keep working.
-pub fn reap_dead_nodes(run: &str) -> Result<Vec<String>, PortError> {
-    let cfg = run_config(run)?;
-    let mut dead = Vec::new();
-    Node::<ipc::Service>::list(&cfg, |state| {
-        if let NodeState::Dead(view) = state {
-            let name = view
-                .details()
-                .as_ref()
-                .map(|d| d.name().as_str().to_string())
-                .unwrap_or_default();
-            let _ = view.try_remove_stale_resources();
-            dead.push(name);
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| PortError::Open {
-        what: "node list".into(),
-        reason: format!("{e:?}"),
-    })?;
-    Ok(dead)
+/// The nodes of a run by state, at one look.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Census {
+    /// Names of the nodes whose processes are alive.
+    pub alive: Vec<String>,
+    /// Names of the nodes whose processes died; their stale resources were removed
+    /// on the way, so the survivors' services keep working.
+    pub dead: Vec<String>,
 }
 
-/// Names of the live nodes of run `run`.
-pub fn live_nodes(run: &str) -> Result<Vec<String>, PortError> {
+/// Looks at every node of run `run`, removing the stale resources of the dead ones.
+/// A dead node is reported once: whoever looks first removes it, so a process that
+/// must notice deaths should also watch for names missing from [`Census::alive`].
+pub fn census(run: &str) -> Result<Census, PortError> {
     let cfg = run_config(run)?;
-    let mut alive = Vec::new();
+    let mut c = Census::default();
+    let name = |d: &Option<iceoryx2::node::NodeDetails>| {
+        d.as_ref()
+            .map(|d| d.name().as_str().to_string())
+            .unwrap_or_default()
+    };
     Node::<ipc::Service>::list(&cfg, |state| {
-        if let NodeState::Alive(view) = &state
-            && let Some(d) = view.details().as_ref()
-        {
-            alive.push(d.name().as_str().to_string());
+        match state {
+            NodeState::Alive(view) => c.alive.push(name(view.details())),
+            NodeState::Dead(view) => {
+                c.dead.push(name(view.details()));
+                let _ = view.try_remove_stale_resources();
+            }
+            _ => {}
         }
         CallbackProgression::Continue
     })
@@ -84,7 +84,7 @@ pub fn live_nodes(run: &str) -> Result<Vec<String>, PortError> {
         what: "node list".into(),
         reason: format!("{e:?}"),
     })?;
-    Ok(alive)
+    Ok(c)
 }
 
 /// Removes everything run `run` left in `/dev/shm` and its root directory. Call it
@@ -147,8 +147,7 @@ impl RunCleanup {
 
 impl Drop for RunCleanup {
     fn drop(&mut self) {
-        let _ = reap_dead_nodes(&self.run);
-        if live_nodes(&self.run).is_ok_and(|n| n.is_empty()) {
+        if census(&self.run).is_ok_and(|c| c.alive.is_empty()) {
             let _ = remove_run(&self.run);
         }
     }

@@ -26,7 +26,7 @@ impl Waker {
     /// Creates a waker for robot `robot`'s control loop in run `run`, with its own
     /// node (call it on the thread that will use it).
     pub fn new(run: &str, robot: &str) -> Result<Waker, PortError> {
-        let n = node(run, &format!("waker-{robot}"))?;
+        let n = node(run, &manyhands_shared::keys::waker_node(robot))?;
         let (notifier, _) = event(&n, robot, Event::Wake, true, false)?;
         Ok(Waker {
             notifier: notifier.expect("asked for a notifier"),
