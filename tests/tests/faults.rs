@@ -14,7 +14,7 @@ use std::time::Duration;
 use serde_json::Value;
 
 use manyhands_shared::journal::{Event, read};
-use manyhands_shared::protocol::DecisionKind;
+use manyhands_shared::protocol::{DecisionKind, ReportKind};
 use manyhands_tests::{assert_clean, fleet, fleet_lock, read_json, run_id};
 
 /// A robot id and its type.
@@ -279,25 +279,29 @@ fn run_case(c: &Case) -> Value {
             held_windows += 1;
         }
     }
-    // Another robot that was working when the fault came must have held. One not
-    // yet authorized anything (a loss right at the start) had nothing to hold.
-    let mut first_hold = None;
+    // Another robot that was working when the fault came must have held, unless the
+    // hold was over before it could act on it: one that had not started a state
+    // (a loss before the world's first tick) had nothing to hold, and a hold a
+    // spare ended within milliseconds reached the agents together with its resume.
     let mut working_before = false;
+    let mut hold_ns = None;
     for e in &journal.entries {
-        if let Event::Decision(d) = &e.event {
-            match &d.kind {
-                DecisionKind::Hold { .. } if first_hold.is_none() => first_hold = Some(d.seq),
-                DecisionKind::Authorize(list) if first_hold.is_none() => {
-                    let slots = &r["robots"];
-                    working_before |= list
-                        .iter()
-                        .any(|a| slots[a.slot as usize]["id"].as_str() != Some(victim));
-                }
+        match &e.event {
+            Event::Decision(d) => match (&d.kind, hold_ns) {
+                (DecisionKind::Hold { .. }, None) => hold_ns = Some((e.wall_ns, u64::MAX)),
+                (DecisionKind::Resume, Some((from, u64::MAX))) => hold_ns = Some((from, e.wall_ns)),
                 _ => {}
+            },
+            Event::Report(rep)
+                if hold_ns.is_none() && matches!(rep.kind, ReportKind::StateStarted { .. }) =>
+            {
+                working_before |= rep.robot != victim;
             }
+            _ => {}
         }
     }
-    if working_before && c.name != "master" {
+    let long_hold = hold_ns.is_some_and(|(from, to)| to.saturating_sub(from) > 100_000_000);
+    if working_before && long_hold && c.name != "master" {
         assert!(held_windows > 0, "the other robots held: {holding:#?}");
     }
     assert_eq!(r["world"]["dropped"], false, "nothing was dropped");
@@ -361,8 +365,8 @@ fn restarted(task: &str) {
 }
 
 /// The robot a reassignment test loses, and its first state (before it has
-/// anything in its jaws): task 2 loses its support, whose spare waits on the far
-/// side; the other tasks lose their usual victim.
+/// anything in its jaws): task 2 loses its support; the other tasks lose their
+/// usual victim.
 fn reassign_victim(task: &str) -> (&'static str, &'static str) {
     match task {
         "task2" => ("parallel-1", "support approach"),
@@ -399,6 +403,13 @@ fn reassigned(task: &str) {
         r["faults"]
     );
     succeeded(&r);
+    // Lost before it touched anything, the victim's work is done whole by the
+    // spare: the world's predicate holds, not only the program's end.
+    assert_eq!(
+        r["success"], true,
+        "the task succeeded with the spare: {:#}",
+        r["world"]["predicate"]
+    );
 }
 
 fn gripping_not_reassigned(task: &str) {
@@ -551,11 +562,12 @@ macro_rules! task_faults {
 
 task_faults!(task1, "task1");
 
-/// A lost robot's work goes to a spare where the spare can reach the lost robot's
-/// grasp from where it stands: task 1's spare on the far side of the briefcase,
-/// task 2's spare support on the far side of the scale (the flipped scale comes to
-/// rest leaning on it). In tasks 3 and 4 the lost robot's own body stands where its
-/// spare would have to grasp (see the README's "Reassignment").
+/// A lost robot's work goes to a spare of its task's spare scene, which reaches the
+/// lost robot's grasp from where it stands: task 1's spare on the far side of the
+/// briefcase, task 2's spare support on the far side of the scale (the flipped
+/// scale comes to rest leaning on it), tasks 3 and 4's spares coming at the far rim
+/// and the hinge tab obliquely, past the lost robot (see the README's
+/// "Reassignment").
 #[test]
 fn task1_killed_agent_work_goes_to_a_spare() {
     reassigned("task1");
@@ -564,6 +576,16 @@ fn task1_killed_agent_work_goes_to_a_spare() {
 #[test]
 fn task2_killed_support_work_goes_to_a_spare() {
     reassigned("task2");
+}
+
+#[test]
+fn task3_killed_agent_work_goes_to_a_spare() {
+    reassigned("task3");
+}
+
+#[test]
+fn task4_killed_agent_work_goes_to_a_spare() {
+    reassigned("task4");
 }
 task_faults!(task2, "task2");
 task_faults!(task3, "task3");

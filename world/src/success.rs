@@ -24,7 +24,7 @@ use crate::physics::Physics;
 /// from the pivot line, so even a well-supported flip turns about the pin and moves
 /// the line by up to about 3 cm, and the support's jaws centring the tab when they
 /// close move the scale by up to the robot's misplacement (2 cm); an unsupported flip
-/// on task 2's slippery floor drags it by 20–30 cm (`tests/tests/fleet_run.rs`,
+/// on task 2's slippery floor drags it by about 30 cm (`tests/tests/fleet_run.rs`,
 /// `task2_without_the_support_the_scale_slides_away`).
 pub const PIVOT_SLIDE_M: f32 = 0.08;
 
