@@ -19,31 +19,42 @@ use manyhands_tests::{assert_clean, fleet, fleet_lock, read_json, run_id};
 
 /// A robot id and its type.
 type Robot = (&'static str, &'static str);
-/// The victim, its cooperative state, the program's robots, the spare.
-type Target = (&'static str, &'static str, &'static [Robot], Robot);
+/// The victim, its cooperative state, the program's robots, the spares (the one
+/// a reassignment hands the work to first).
+type Target = (
+    &'static str,
+    &'static str,
+    &'static [Robot],
+    &'static [Robot],
+);
 
 /// Where each task's fault goes: the robot and its cooperative state, the robots of
-/// the program, and the spare of the task's spare scene.
+/// the program, and the spares of the task's spare scene.
 fn target(task: &str) -> Target {
     match task {
-        "task1" => ("lift-1", "flip", &[("lift-1", "lift")], ("lift-2", "lift")),
+        "task1" => (
+            "lift-1",
+            "flip",
+            &[("lift-1", "lift")],
+            &[("lift-2", "lift")],
+        ),
         "task2" => (
             "lift-1",
             "flip",
             &[("lift-1", "lift"), ("parallel-1", "parallel")],
-            ("parallel-2", "parallel"),
+            &[("parallel-2", "parallel"), ("lift-2", "lift")],
         ),
         "task3" => (
             "lift-2",
             "lift",
             &[("lift-1", "lift"), ("lift-2", "lift")],
-            ("lift-3", "lift"),
+            &[("lift-3", "lift")],
         ),
         _ => (
             "lift-2",
             "pull_out",
             &[("lift-1", "lift"), ("lift-2", "lift")],
-            ("lift-3", "lift"),
+            &[("lift-3", "lift")],
         ),
     }
 }
@@ -67,7 +78,7 @@ impl Case<'_> {
 }
 
 fn manifest(c: &Case) -> String {
-    let (_, _, robots, spare) = target(c.task);
+    let (_, _, robots, spares) = target(c.task);
     let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../world/scenes");
     let mut m = format!(
         "task = \"{}\"\non_loss = \"{}\"\nrejoin_wait_s = {}\n",
@@ -94,7 +105,7 @@ fn manifest(c: &Case) -> String {
     ));
     let mut all: Vec<(&str, &str)> = robots.to_vec();
     if c.spares {
-        all.push(spare);
+        all.extend_from_slice(spares);
     }
     for (id, t) in all {
         m.push_str(&format!(
@@ -279,29 +290,35 @@ fn run_case(c: &Case) -> Value {
             held_windows += 1;
         }
     }
-    // Another robot that was working when the fault came must have held, unless the
+    // Another robot that was working when a hold came must have held, unless the
     // hold was over before it could act on it: one that had not started a state
-    // (a loss before the world's first tick) had nothing to hold, and a hold a
-    // spare ended within milliseconds reached the agents together with its resume.
-    let mut working_before = false;
-    let mut hold_ns = None;
+    // (a loss before the world's first tick) had nothing to hold, and a hold a spare
+    // ended within milliseconds reached the agents together with its resume.
+    let mut others_started = false;
+    let mut held_from = None;
+    let mut must_hold = false;
     for e in &journal.entries {
         match &e.event {
-            Event::Decision(d) => match (&d.kind, hold_ns) {
-                (DecisionKind::Hold { .. }, None) => hold_ns = Some((e.wall_ns, u64::MAX)),
-                (DecisionKind::Resume, Some((from, u64::MAX))) => hold_ns = Some((from, e.wall_ns)),
+            Event::Decision(d) => match &d.kind {
+                DecisionKind::Hold { .. } if held_from.is_none() => {
+                    held_from = Some((e.wall_ns, others_started));
+                }
+                DecisionKind::Resume => {
+                    if let Some((from, working)) = held_from.take() {
+                        must_hold |= working && e.wall_ns.saturating_sub(from) > 100_000_000;
+                    }
+                }
                 _ => {}
             },
-            Event::Report(rep)
-                if hold_ns.is_none() && matches!(rep.kind, ReportKind::StateStarted { .. }) =>
-            {
-                working_before |= rep.robot != victim;
+            Event::Report(rep) if matches!(rep.kind, ReportKind::StateStarted { .. }) => {
+                others_started |= rep.robot != victim;
             }
             _ => {}
         }
     }
-    let long_hold = hold_ns.is_some_and(|(from, to)| to.saturating_sub(from) > 100_000_000);
-    if working_before && long_hold && c.name != "master" {
+    // A hold never resumed (an abort) lasted to the end.
+    must_hold |= held_from.is_some_and(|(_, working)| working);
+    if must_hold && c.name != "master" {
         assert!(held_windows > 0, "the other robots held: {holding:#?}");
     }
     assert_eq!(r["world"]["dropped"], false, "nothing was dropped");
@@ -392,7 +409,7 @@ fn reassigned(task: &str) {
         fault,
         victim: Some(victim),
     });
-    let (_, _, _, (spare, _)) = target(task);
+    let (spare, _) = target(task).3[0];
     let handed = r["handovers"].as_array().expect("handovers");
     assert!(
         handed

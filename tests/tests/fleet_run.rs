@@ -289,7 +289,7 @@ fn task2_without_the_support_the_scale_slides_away() {
         .as_f64()
         .expect("pivot shift");
     assert!(
-        shift > 0.08,
+        shift > 0.2,
         "the scale's pivot slid away ({shift:.3} m): the floor is too slippery to flip it unsupported"
     );
     assert_clean(&run);

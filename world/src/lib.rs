@@ -9,6 +9,7 @@
 
 pub mod cli;
 pub mod grasp;
+pub mod liveness;
 pub mod objects;
 pub mod physics;
 pub mod plot;

@@ -31,6 +31,7 @@ use manyhands_basic_nodes::{PortError, RobotNodes};
 use manyhands_shared::keys::{WORLD_NODE, agent_node, waker_node};
 use serde::Serialize;
 
+use crate::liveness::Watch;
 use crate::robot::HOLD_AFTER_MISSED_TICKS;
 use crate::sim::{DT_S, World};
 
@@ -134,8 +135,8 @@ pub struct Report {
 struct Link {
     attached: bool,
     dead: bool,
-    /// Its node was seen alive since it last died.
-    seen_alive: bool,
+    /// What the node list said of its processes.
+    watch: Watch,
     lagging: bool,
     answered: Option<u64>,
     seq: u64,
@@ -202,11 +203,11 @@ pub fn run(
     let mut links: Vec<Link> = world
         .robots
         .iter()
-        .map(|_| {
+        .map(|r| {
             Ok(Link {
                 attached: false,
                 dead: false,
-                seen_alive: false,
+                watch: Watch::new(&agent_node(&r.id), &waker_node(&r.id)),
                 lagging: false,
                 answered: None,
                 seq: 0,
@@ -241,11 +242,6 @@ pub fn run(
                 })?,
         );
     }
-    let agent_names: Vec<(String, String)> = world
-        .robots
-        .iter()
-        .map(|r| (agent_node(&r.id), waker_node(&r.id)))
-        .collect();
 
     let mut reap_at = Instant::now();
     // Reads every robot's latest answer and commands; returns whether anything came.
@@ -306,20 +302,14 @@ pub fn run(
             return Ok(());
         }
         *reap_at = Instant::now();
-        // A controller died when a node of its process (the agent's, or its waker's)
-        // is listed dead, or when its node, seen alive, is gone: iceoryx2 may have
-        // removed a dead node's resources before the world looked (a process opening
-        // a service the dead node used does).
+        // See `crate::liveness` for when a controller counts as dead.
         let c = census(&cfg.run)?;
-        for (i, (name, waker)) in agent_names.iter().enumerate() {
-            let alive = c.alive.contains(name);
-            links[i].seen_alive |= alive || links[i].attached;
-            let died =
-                c.dead.contains(name) || c.dead.contains(waker) || (links[i].seen_alive && !alive);
-            if died && !links[i].dead {
+        for i in 0..links.len() {
+            let done = links[i].flags & answer_flags::DONE != 0;
+            let attached = links[i].attached;
+            if links[i].watch.look(&c, attached, done) && !links[i].dead {
                 links[i].dead = true;
                 links[i].attached = false;
-                links[i].seen_alive = false;
                 set_hold(world, links, i, hold_reason::CONTROLLER_DEAD);
             }
         }

@@ -25,8 +25,10 @@ pub fn run_config(run: &str) -> Result<Config, PortError> {
     let path = Path::new(root.as_bytes())
         .map_err(|e| PortError::Config(format!("root {root:?}: {e:?}")))?;
     cfg.global.set_root_path(&path);
-    // Dead nodes are the world's to find (it holds their robots) and reap: left to
-    // iceoryx2, any node created or dropped meanwhile would remove them unseen.
+    // Dead nodes are the world's to find (it holds their robots) and reap: iceoryx2
+    // would also remove them whenever any node is created or dropped. (It still does
+    // when a service a dead node used is opened, which is why the world also watches
+    // for nodes it saw alive going missing: see `manyhands_world::liveness`.)
     cfg.global.node.cleanup_dead_nodes_on_creation = false;
     cfg.global.node.cleanup_dead_nodes_on_destruction = false;
     Ok(cfg)
@@ -51,16 +53,19 @@ pub fn node(run: &str, name: &str) -> Result<Node<ipc::Service>, PortError> {
 /// The nodes of a run by state, at one look.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Census {
-    /// Names of the nodes whose processes are alive.
-    pub alive: Vec<String>,
-    /// Names of the nodes whose processes died; their stale resources were removed
-    /// on the way, so the survivors' services keep working.
-    pub dead: Vec<String>,
+    /// Name and unique id of each node whose process is alive.
+    pub alive: Vec<(String, u128)>,
+    /// Name and unique id of each node whose process died; removing its stale
+    /// resources was attempted on the way, so the survivors' services keep working.
+    pub dead: Vec<(String, u128)>,
+    /// Nodes whose state could not be read (missing permissions, half-written).
+    pub unreadable: usize,
 }
 
 /// Looks at every node of run `run`, removing the stale resources of the dead ones.
-/// A dead node is reported once: whoever looks first removes it, so a process that
-/// must notice deaths should also watch for names missing from [`Census::alive`].
+/// A dead node is reported until it is removed, and whoever looks first (or opens a
+/// service it used) removes it: a process that must notice deaths also watches for
+/// the nodes it saw alive going missing.
 pub fn census(run: &str) -> Result<Census, PortError> {
     let cfg = run_config(run)?;
     let mut c = Census::default();
@@ -71,12 +76,12 @@ pub fn census(run: &str) -> Result<Census, PortError> {
     };
     Node::<ipc::Service>::list(&cfg, |state| {
         match state {
-            NodeState::Alive(view) => c.alive.push(name(view.details())),
+            NodeState::Alive(view) => c.alive.push((name(view.details()), view.id().value())),
             NodeState::Dead(view) => {
-                c.dead.push(name(view.details()));
+                c.dead.push((name(view.details()), view.id().value()));
                 let _ = view.try_remove_stale_resources();
             }
-            _ => {}
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => c.unreadable += 1,
         }
         CallbackProgression::Continue
     })
