@@ -141,6 +141,26 @@ pub fn fleet(args: &[&str], timeout: Duration) -> Output {
     run(Command::new(bin("fleet")).args(args), timeout)
 }
 
+/// Runs `fleet up MANIFEST --out OUT --run-id RUN EXTRA...` with a bound.
+pub fn fleet_up(
+    manifest: &Path,
+    out: &Path,
+    run: &str,
+    extra: &[&str],
+    timeout: Duration,
+) -> Output {
+    let mut args = vec![
+        "up",
+        manifest.to_str().expect("utf-8 path"),
+        "--out",
+        out.to_str().expect("utf-8 path"),
+        "--run-id",
+        run,
+    ];
+    args.extend_from_slice(extra);
+    fleet(&args, timeout)
+}
+
 /// Serialises the tests of one binary that start whole fleets: on two cores, two
 /// lockstep fleets at once only make each other slow.
 pub fn fleet_lock() -> std::sync::MutexGuard<'static, ()> {

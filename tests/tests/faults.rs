@@ -15,7 +15,7 @@ use serde_json::Value;
 
 use manyhands_shared::journal::{Event, read};
 use manyhands_shared::protocol::{DecisionKind, ReportKind};
-use manyhands_tests::{assert_clean, fleet, fleet_lock, read_json, run_id};
+use manyhands_tests::{assert_clean, fleet_lock, fleet_up, read_json, run_id};
 
 /// A robot id and its type.
 type Robot = (&'static str, &'static str);
@@ -169,18 +169,11 @@ fn run_case(c: &Case) -> Value {
     std::fs::write(&path, manifest(c)).expect("manifest");
     let out = dir.path().join("run");
     let run = run_id(&format!("{}{}", c.task, c.name));
-    let o = fleet(
-        &[
-            "up",
-            path.to_str().expect("utf-8"),
-            "--out",
-            out.to_str().expect("utf-8"),
-            "--json",
-            "--run-id",
-            &run,
-            "--timeout-s",
-            "180",
-        ],
+    let o = fleet_up(
+        &path,
+        &out,
+        &run,
+        &["--json", "--timeout-s", "180"],
         Duration::from_secs(240),
     );
     let r: Value = serde_json::from_str(&o.stdout).unwrap_or_else(|e| {
@@ -335,8 +328,8 @@ fn run_case(c: &Case) -> Value {
 fn succeeded(r: &Value) {
     assert_eq!(
         r["program_completed"], true,
-        "every robot finished its program: {}",
-        r["closed_reason"]
+        "every robot finished its program: {} (faults {}, holds {})",
+        r["closed_reason"], r["faults"], r["holds"]
     );
     if r["success"] != true {
         eprintln!(

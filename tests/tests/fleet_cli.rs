@@ -6,7 +6,8 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use manyhands_tests::{
-    ChildGuard, assert_clean, bin, fleet, fleet_lock, processes_with, read_json, run_id, wait_for,
+    ChildGuard, assert_clean, bin, fleet, fleet_lock, fleet_up, processes_with, read_json, run_id,
+    wait_for,
 };
 
 fn status(dir: &std::path::Path) -> Option<serde_json::Value> {
@@ -169,17 +170,7 @@ fn refused(name: &str, manifest: &str, expect: &str) {
     std::fs::write(&path, manifest).expect("manifest");
     let run = run_id(name);
     let out = dir.path().join("run");
-    let o = fleet(
-        &[
-            "up",
-            path.to_str().expect("utf-8"),
-            "--out",
-            out.to_str().expect("utf-8"),
-            "--run-id",
-            &run,
-        ],
-        Duration::from_secs(60),
-    );
+    let o = fleet_up(&path, &out, &run, &[], Duration::from_secs(60));
     assert_eq!(o.code(), Some(1), "{name}: refused\n{}", o.stderr);
     assert!(
         o.stderr.contains(expect),

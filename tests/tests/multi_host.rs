@@ -6,7 +6,7 @@
 use std::process::Command;
 use std::time::Duration;
 
-use manyhands_tests::{assert_clean, fleet, fleet_lock, read_json, run_id};
+use manyhands_tests::{assert_clean, fleet_lock, fleet_up, read_json, run_id};
 
 /// Two namespaces joined by a veth pair; deleted (with the pair) on drop.
 struct Hosts {
@@ -84,18 +84,11 @@ fn task3_runs_with_the_master_on_another_host() {
     .expect("manifest");
     let out = dir.path().join("run");
     let run = run_id("hosts");
-    let o = fleet(
-        &[
-            "up",
-            manifest.to_str().expect("utf-8"),
-            "--out",
-            out.to_str().expect("utf-8"),
-            "--json",
-            "--run-id",
-            &run,
-            "--timeout-s",
-            "180",
-        ],
+    let o = fleet_up(
+        &manifest,
+        &out,
+        &run,
+        &["--json", "--timeout-s", "180"],
         Duration::from_secs(240),
     );
     let r = read_json(&out.join("result.json"));

@@ -3,16 +3,20 @@
 //! An agent process has two nodes: its own (`agent-<robot>`) and its waker's
 //! (`waker-<robot>`, used only by the agent's own services). A controller died when
 //!
-//! - a node of it that the world saw alive is gone — listed dead, or already removed
+//! - a node of it is listed dead — one it saw alive, or any while none is alive;
+//! - a node of it that the world saw alive is missing from two looks in a row
 //!   (iceoryx2 removes a dead node when any process opens a service the node used,
-//!   so the world may never see it listed dead);
-//! - it answered the world but neither of its nodes was ever seen and none is there
-//!   now (it died within milliseconds of starting, before the world looked);
-//! - a node of it is listed dead that the world had not seen, and none is alive.
+//!   so the world may never see it listed dead; a single miss could be a list read
+//!   while files change);
+//! - it answered the world but neither of its nodes was ever seen, and none is there
+//!   on two looks in a row (it died within milliseconds of starting, before the
+//!   world looked).
 //!
 //! Nodes are told apart by their unique ids, not their names: a restarted agent
-//! reuses its names. A look at a list with unreadable nodes decides nothing, and a
-//! controller that said it is done may leave (its robot then holds as finished).
+//! reuses its names. A list with unreadable nodes (state or name) tells deaths only
+//! by nodes listed dead, and a controller that said it is done may leave (its robot
+//! then holds as finished). A death missed here is still caught once ticks run: a
+//! controller silent for 10 ticks leaves its robot holding.
 
 use std::collections::BTreeSet;
 
@@ -27,6 +31,8 @@ pub struct Watch {
     known: Vec<u128>,
     /// Ids of its dead nodes already taken into account.
     handled: BTreeSet<u128>,
+    /// The last look found a node of it missing (`known` was kept).
+    missing: bool,
 }
 
 impl Watch {
@@ -37,6 +43,7 @@ impl Watch {
             waker: waker.to_string(),
             known: Vec::new(),
             handled: BTreeSet::new(),
+            missing: false,
         }
     }
 
@@ -47,9 +54,6 @@ impl Watch {
     /// Takes one look at the node list. `attached`: the controller answered since it
     /// last died; `done`: it said it is done. True when it died since the last look.
     pub fn look(&mut self, c: &Census, attached: bool, done: bool) -> bool {
-        if c.unreadable > 0 {
-            return false;
-        }
         let alive: Vec<u128> = c
             .alive
             .iter()
@@ -63,11 +67,26 @@ impl Watch {
             .map(|(_, id)| *id)
             .collect();
         self.handled.extend(&newly_dead);
-        let gone = self.known.iter().any(|id| !alive.contains(id));
-        let unseen = attached && self.known.is_empty() && alive.is_empty();
-        let dead_unseen = !newly_dead.is_empty() && alive.is_empty();
+        let listed_dead = self.known.iter().any(|id| newly_dead.contains(id))
+            || (!newly_dead.is_empty() && alive.is_empty());
+        if done || listed_dead {
+            self.known = alive;
+            self.missing = false;
+            return !done;
+        }
+        if c.unreadable > 0 {
+            return false;
+        }
+        let missing = self.known.iter().any(|id| !alive.contains(id))
+            || (attached && self.known.is_empty() && alive.is_empty());
+        if missing && !self.missing {
+            // Look again before deciding, with what was known.
+            self.missing = true;
+            return false;
+        }
         self.known = alive;
-        !done && (gone || unseen || dead_unseen)
+        self.missing = false;
+        missing
     }
 }
 
@@ -89,14 +108,38 @@ mod tests {
     }
 
     #[test]
-    fn a_node_seen_alive_then_gone_is_a_death_once() {
+    fn a_node_seen_alive_then_missing_twice_is_a_death_once() {
         let mut w = watch();
         assert!(!w.look(&census(&[("agent-a", 1), ("waker-a", 2)], &[]), true, false));
+        assert!(
+            !w.look(&census(&[], &[]), true, false),
+            "missing once: look again"
+        );
         assert!(
             w.look(&census(&[], &[]), true, false),
             "removed before listed dead"
         );
         assert!(!w.look(&census(&[], &[]), false, false), "told once");
+        assert!(!w.look(&census(&[], &[]), false, false), "told once");
+    }
+
+    #[test]
+    fn a_node_missing_from_one_look_only_is_alive() {
+        let mut w = watch();
+        assert!(!w.look(&census(&[("agent-a", 1)], &[]), true, false));
+        assert!(!w.look(&census(&[], &[]), true, false));
+        assert!(!w.look(&census(&[("agent-a", 1)], &[]), true, false));
+        assert!(
+            !w.look(&census(&[], &[]), true, false),
+            "a new miss starts over"
+        );
+    }
+
+    #[test]
+    fn a_known_node_listed_dead_is_a_death_at_once() {
+        let mut w = watch();
+        assert!(!w.look(&census(&[("agent-a", 1), ("waker-a", 2)], &[]), true, false));
+        assert!(w.look(&census(&[("agent-a", 1)], &[("waker-a", 2)]), true, false));
     }
 
     #[test]
@@ -113,6 +156,10 @@ mod tests {
     fn answering_but_never_seen_and_not_there_is_a_death() {
         let mut w = watch();
         assert!(!w.look(&census(&[], &[]), false, false), "not started yet");
+        assert!(
+            !w.look(&census(&[], &[]), true, false),
+            "missing once: look again"
+        );
         assert!(w.look(&census(&[], &[]), true, false));
     }
 
@@ -126,7 +173,7 @@ mod tests {
         );
         assert!(!w.look(&census(&[("agent-a", 3)], &[("agent-a", 1)]), true, false));
         assert!(
-            w.look(&census(&[], &[]), true, false),
+            w.look(&census(&[], &[("agent-a", 3)]), true, false),
             "the new one died too"
         );
     }
@@ -142,16 +189,22 @@ mod tests {
         let mut w = watch();
         assert!(!w.look(&census(&[("agent-a", 1)], &[]), true, false));
         assert!(!w.look(&census(&[], &[]), true, true));
+        assert!(!w.look(&census(&[], &[]), true, true));
     }
 
     #[test]
-    fn an_unreadable_list_decides_nothing() {
+    fn an_unreadable_list_tells_deaths_only_by_dead_nodes() {
         let mut w = watch();
-        assert!(!w.look(&census(&[("agent-a", 1)], &[]), true, false));
+        assert!(!w.look(&census(&[("agent-a", 1), ("waker-a", 2)], &[]), true, false));
         let mut c = census(&[], &[]);
         c.unreadable = 1;
+        assert!(
+            !w.look(&c, true, false),
+            "a missing node may be the unreadable one"
+        );
         assert!(!w.look(&c, true, false));
-        assert!(w.look(&census(&[], &[]), true, false), "known nodes kept");
+        c.dead.push(("waker-a".into(), 2));
+        assert!(w.look(&c, true, false), "a dead node is a death even so");
     }
 
     #[test]

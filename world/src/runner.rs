@@ -324,6 +324,23 @@ pub fn run(
                 reason: format!("{e:?}"),
             })
     };
+    // Until `due` (or a stop): keep reading answers and watching for deaths.
+    let pace_until = |links: &mut [Link],
+                      world: &mut World,
+                      reap_at: &mut Instant,
+                      tick: u64,
+                      due: Instant|
+     -> Result<(), PortError> {
+        loop {
+            poll(links, tick)?;
+            reap(links, world, false, reap_at)?;
+            let now = Instant::now();
+            if now >= due || stop.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            wait((due - now).min(Duration::from_millis(5)))?;
+        }
+    };
 
     // Start gate: tick 0's sensors until every robot's controller is ready.
     let gate = Instant::now();
@@ -461,15 +478,7 @@ pub fn run(
                     + Duration::from_secs_f64(
                         (tick - first_tick + 1) as f64 * DT_S as f64 / rtf.max(1e-3),
                     );
-                loop {
-                    poll(&mut links, tick)?;
-                    reap(&mut links, world, false, &mut reap_at)?;
-                    let now = Instant::now();
-                    if now >= due || stop.load(Ordering::Relaxed) {
-                        break;
-                    }
-                    wait((due - now).min(Duration::from_millis(5)))?;
-                }
+                pace_until(&mut links, world, &mut reap_at, tick, due)?;
             }
         }
         // A lagging controller is not waited for, but the world does not race ahead
@@ -478,18 +487,10 @@ pub fn run(
         if matches!(cfg.clock, Clock::Lockstep)
             && links.iter().any(|l| l.attached && !l.dead && l.lagging)
         {
+            // Answers are still read meanwhile: a lagging controller that answers
+            // this tick is waited for again from the next one.
             let due = prev_tick_at + Duration::from_secs_f64(DT_S as f64);
-            loop {
-                // Keep reading answers: a lagging controller that answers this tick
-                // is waited for again from the next one.
-                poll(&mut links, tick)?;
-                reap(&mut links, world, false, &mut reap_at)?;
-                let now = Instant::now();
-                if now >= due || stop.load(Ordering::Relaxed) {
-                    break;
-                }
-                wait((due - now).min(Duration::from_millis(5)))?;
-            }
+            pace_until(&mut links, world, &mut reap_at, tick, due)?;
         }
         prev_tick_at = Instant::now();
         if let Clock::Paced { rtf } = cfg.clock {

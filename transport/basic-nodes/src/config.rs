@@ -58,7 +58,8 @@ pub struct Census {
     /// Name and unique id of each node whose process died; removing its stale
     /// resources was attempted on the way, so the survivors' services keep working.
     pub dead: Vec<(String, u128)>,
-    /// Nodes whose state could not be read (missing permissions, half-written).
+    /// Nodes whose state or name could not be read (missing permissions, half
+    /// written, being removed).
     pub unreadable: usize,
 }
 
@@ -69,16 +70,19 @@ pub struct Census {
 pub fn census(run: &str) -> Result<Census, PortError> {
     let cfg = run_config(run)?;
     let mut c = Census::default();
-    let name = |d: &Option<iceoryx2::node::NodeDetails>| {
-        d.as_ref()
-            .map(|d| d.name().as_str().to_string())
-            .unwrap_or_default()
-    };
+    let name =
+        |d: &Option<iceoryx2::node::NodeDetails>| d.as_ref().map(|d| d.name().as_str().to_string());
     Node::<ipc::Service>::list(&cfg, |state| {
         match state {
-            NodeState::Alive(view) => c.alive.push((name(view.details()), view.id().value())),
+            NodeState::Alive(view) => match name(view.details()) {
+                Some(n) => c.alive.push((n, view.id().value())),
+                None => c.unreadable += 1,
+            },
             NodeState::Dead(view) => {
-                c.dead.push((name(view.details()), view.id().value()));
+                match name(view.details()) {
+                    Some(n) => c.dead.push((n, view.id().value())),
+                    None => c.unreadable += 1,
+                }
                 let _ = view.try_remove_stale_resources();
             }
             NodeState::Inaccessible(_) | NodeState::Undefined(_) => c.unreadable += 1,
