@@ -104,6 +104,9 @@ impl Fleet {
             deadlines: Deadlines::default(),
             // Nothing is lost in one process; were it, the run ends.
             policy: policy(OnLoss::Abort, Duration::ZERO, Duration::ZERO),
+            // One process and no journal: no master restarts, nothing to seal
+            // against a forger.
+            decision_key: [0; 32],
         };
         let mut master = Core::new(settings, program.clone(), hash, base);
         let mut agents = Vec::new();
@@ -165,6 +168,7 @@ impl Fleet {
                 tick,
                 holding: c.holding(now),
                 refused: c.refused(),
+                witness: c.witness(),
             };
             self.master.on_heartbeat(&a.heartbeat_key, hb, now);
         }
@@ -188,7 +192,7 @@ impl Fleet {
                         }
                     }
                     Effect::LogRefusals(line) => tracing::warn!("in-process master: {line}"),
-                    Effect::Journal(_) | Effect::Sync => {}
+                    Effect::Journal(_) | Effect::Sync | Effect::SyncSoon => {}
                 }
             }
             if !said {

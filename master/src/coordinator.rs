@@ -120,6 +120,31 @@ impl Coordinator {
         Ok(())
     }
 
+    /// Fires the start of `robot`'s `state` (a decision the journal lost, witnessed
+    /// by an agent): refused unless that start is enabled now.
+    pub fn start(&mut self, robot: u16, state: u16) -> Result<u32, CoordError> {
+        let net = &self.program.net;
+        let t = (0..net.transitions.len()).find(|&t| {
+            matches!(&net.transitions[t].kind, TransitionKind::Start { members } if members.contains(&(robot, state)))
+                && net.enabled(&self.marking, t)
+        });
+        match t {
+            Some(t) => {
+                self.fire_start(t);
+                Ok(t as u32)
+            }
+            None => Err(CoordError::NotActive {
+                robot: format!("robot {robot}"),
+                state: format!("#{state} (its start is not enabled)"),
+            }),
+        }
+    }
+
+    /// Whether `robot` has finished `state` (states run in order).
+    pub fn past(&self, robot: u16, state: u16) -> bool {
+        self.done(robot) || self.current(robot).is_some_and(|c| c > state)
+    }
+
     /// The first state of `robot` not yet finished: active, or the one it is ready for.
     pub fn current(&self, robot: u16) -> Option<u16> {
         self.program

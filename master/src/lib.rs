@@ -13,6 +13,8 @@
 //!   (journal, sync, publish) out; restarting from a journal;
 //! - [`status`]: the status answer, in words;
 //! - [`config`]: how a master runs;
+//! - [`decision_key`]: the run's key sealing decisions, beside the journal;
+//! - [`journal_thread`]: the journal written and synced on a thread of its own;
 //! - [`bus`]: the zenoh subscriptions feeding the loop;
 //! - [`server`]: the process around the core — bus, journal file, clock;
 //! - [`cli`]: the `master` command line.
@@ -22,6 +24,8 @@ pub mod cli;
 pub mod config;
 pub mod coordinator;
 pub mod core;
+pub mod decision_key;
+pub mod journal_thread;
 pub mod recovery;
 pub mod refused;
 pub mod registry;

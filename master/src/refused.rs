@@ -27,6 +27,9 @@ pub enum Reason {
     ForeignToken,
     /// On a key whose robot differs from the message's.
     WrongKey,
+    /// A witnessed decision without a master's seal, or one no earlier master
+    /// could have issued.
+    Unsealed,
     /// A report whose predecessors never arrived (a link cut drops what was sent
     /// meanwhile): the robot is resynchronised and sends them again, in order.
     Gap,
@@ -45,6 +48,7 @@ impl Reason {
             Reason::ForeignToken => "liveliness token of a session that did not join",
             Reason::WrongKey => "message on another robot's key",
             Reason::Gap => "report whose predecessors never arrived",
+            Reason::Unsealed => "witnessed decision no master of the run issued",
         }
     }
 }
@@ -70,6 +74,8 @@ pub struct Refused {
     pub wrong_key: u64,
     /// Reports whose predecessors never arrived.
     pub gap: u64,
+    /// Witnessed decisions no master of the run issued.
+    pub unsealed: u64,
     /// Per key, per reason.
     pub by_key: BTreeMap<String, BTreeMap<Reason, u64>>,
 }
@@ -86,6 +92,7 @@ impl Refused {
             Reason::ForeignToken => &mut self.foreign_token,
             Reason::Gap => &mut self.gap,
             Reason::WrongKey => &mut self.wrong_key,
+            Reason::Unsealed => &mut self.unsealed,
         }
     }
 

@@ -31,6 +31,9 @@ pub struct RobotInfo {
     pub decision_seq: u64,
     /// What its agent says it has refused (from its heartbeats).
     pub refused: manyhands_shared::protocol::RefusedCounts,
+    /// Whether its agent has witnessed to this master (a heartbeat carrying the
+    /// authorizations it took from earlier masters, for this master's epoch).
+    pub witnessed: bool,
 }
 
 impl RobotInfo {

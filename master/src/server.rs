@@ -14,13 +14,22 @@ use manyhands_fleet_bus::zenoh::liveliness::LivelinessToken;
 use manyhands_fleet_bus::zenoh::{Session, Wait};
 use manyhands_fleet_bus::{open, publish};
 use manyhands_shared::clock::Clock;
-use manyhands_shared::journal::Writer;
+use manyhands_shared::journal::{Event, Writer};
 use manyhands_shared::keys::FleetKeys;
 use manyhands_shared::program::decode_program;
+use manyhands_shared::protocol::DecisionKind;
 
 use crate::bus::{In, declare};
 use crate::config::Config;
 use crate::core::{Core, Effect, Settings};
+use crate::journal_thread::JournalThread;
+
+/// A fault for tests: `EPOCH:N` makes the master of epoch `EPOCH` kill itself with
+/// SIGKILL right after publishing its `N`-th authorization, before the records
+/// behind it are written: its successor must take them back from the agents. It
+/// lets zenoh deliver the authorization first (50 ms, its loop stopped, nothing
+/// more journalled): the case where every agent heard what the journal lost.
+pub const ABORT_AFTER_PUBLISH_ENV: &str = "MANYHANDS_FAULT_MASTER_KILL_AFTER_AUTHORIZATION";
 
 /// How long journal records wait to be batched to disk, at most.
 const JOURNAL_BATCH: Duration = Duration::from_millis(5);
@@ -32,7 +41,13 @@ pub struct Master {
     keys: FleetKeys,
     bytes: Vec<u8>,
     core: Core,
-    journal: Writer,
+    journal: JournalThread,
+    /// Records of the effects being carried out, handed to the journal's thread at
+    /// the next sync (or the end of the effects): an authorization is published
+    /// before them.
+    pending: Vec<Event>,
+    /// [`ABORT_AFTER_PUBLISH_ENV`]: (epoch, authorizations left before the kill).
+    kill_after: Option<(u32, u64)>,
     rx: Receiver<In>,
     clock: Arc<dyn Clock>,
     token: Option<LivelinessToken>,
@@ -63,11 +78,13 @@ impl Master {
         if torn {
             tracing::warn!(journal = %cfg.journal.display(), "dropped a torn last journal record");
         }
+        let decision_key = crate::decision_key::load_or_make(&cfg.journal, !old.is_empty())?;
         let settings = Settings {
             fleet: cfg.fleet.clone(),
             assemble_timeout: cfg.assemble_timeout,
             deadlines: cfg.deadlines,
             policy: cfg.policy,
+            decision_key,
         };
         let core = Core::resume(settings, Arc::new(program), hash, &old, clock.now())
             .map_err(|e| anyhow::anyhow!("{}: {e}", cfg.journal.display()))?;
@@ -75,12 +92,18 @@ impl Master {
         let session = open(&cfg.role, &cfg.security)?;
         let (tx, rx) = channel();
         declare(&session, &keys, tx)?;
+        let kill_after = std::env::var(ABORT_AFTER_PUBLISH_ENV).ok().and_then(|v| {
+            let (e, n) = v.split_once(':')?;
+            Some((e.parse().ok()?, n.parse().ok()?))
+        });
         let mut m = Master {
             session,
             keys,
             bytes,
             core,
-            journal,
+            journal: JournalThread::start(journal, JOURNAL_BATCH)?,
+            pending: Vec::new(),
+            kill_after,
             rx,
             clock,
             token: None,
@@ -112,19 +135,55 @@ impl Master {
         &self.core
     }
 
-    /// Carries out the core's effects, in order.
+    /// Carries out the core's effects, in order: records go to the journal's
+    /// thread at each sync (and at the end), so an authorization, which is not
+    /// synced first, is published before its records are even written.
     fn carry_out(&mut self) -> Result<()> {
         for e in self.core.take_effects() {
             match e {
-                Effect::Journal(ev) => {
-                    self.journal.append(ev).context("journal append")?;
+                Effect::Journal(ev) => self.pending.push(ev),
+                Effect::Sync => {
+                    self.hand_records()?;
+                    self.journal.sync().context("journal sync")?;
                 }
-                Effect::Sync => self.journal.sync().context("journal sync")?,
-                Effect::Publish(d) => publish(&self.session, &self.keys.decision(), &d)?,
+                Effect::SyncSoon => {
+                    self.hand_records()?;
+                    self.journal.sync_soon()?;
+                }
+                Effect::Publish(d) => {
+                    publish(&self.session, &self.keys.decision(), &d)?;
+                    if matches!(d.kind, DecisionKind::Authorize(_)) {
+                        self.count_down_to_kill(d.epoch);
+                    }
+                }
                 Effect::LogRefusals(line) => tracing::warn!(run = %self.cfg.fleet, "{line}"),
             }
         }
+        self.hand_records()
+    }
+
+    fn hand_records(&mut self) -> Result<()> {
+        for ev in self.pending.drain(..) {
+            self.journal.append(ev)?;
+        }
         Ok(())
+    }
+
+    /// [`ABORT_AFTER_PUBLISH_ENV`]'s fault.
+    fn count_down_to_kill(&mut self, epoch: u32) {
+        if let Some((e, n)) = &mut self.kill_after
+            && *e == epoch
+        {
+            *n = n.saturating_sub(1);
+            if *n == 0 {
+                tracing::warn!(
+                    epoch,
+                    "fault: killed after publishing an authorization, before journalling it"
+                );
+                std::thread::sleep(Duration::from_millis(50));
+                let _ = nix::sys::signal::raise(nix::sys::signal::Signal::SIGKILL);
+            }
+        }
     }
 
     fn beat(&mut self, now: Instant) {
@@ -193,7 +252,7 @@ impl Master {
             self.core.tick(now).map_err(anyhow::Error::msg)?;
             self.carry_out()?;
             self.beat(now);
-            self.journal.tick()?;
+            self.journal.check()?;
             if let Some((completed, reason)) = self.core.done() {
                 let at = *done_at.get_or_insert(now);
                 if now.saturating_duration_since(at) >= linger {

@@ -14,7 +14,9 @@ use manyhands_fleet_bus::zenoh::{Session, Wait};
 use manyhands_fleet_bus::{Role, open, publish, subscribe};
 use manyhands_shared::keys::FleetKeys;
 use manyhands_shared::program::ProgramHash;
-use manyhands_shared::protocol::{Decision, Heartbeat, MasterBeat, RefusedCounts, Report, encode};
+use manyhands_shared::protocol::{
+    Decision, Heartbeat, MasterBeat, RefusedCounts, Report, Witness, encode,
+};
 use manyhands_shared::runtime::BEAT_PERIOD_MS;
 
 /// Something from the bus for the control loop.
@@ -45,6 +47,8 @@ pub struct Shared {
     pub holding: AtomicBool,
     /// What the agent has refused so far.
     pub refused: std::sync::Mutex<RefusedCounts>,
+    /// What it witnesses to the master (see `Control::witness`).
+    pub witness: std::sync::Mutex<Option<Witness>>,
     /// Stop everything (set by SIGTERM/SIGINT too).
     pub stop: Arc<AtomicBool>,
 }
@@ -252,6 +256,7 @@ fn spawn_heartbeat(
                         tick: shared.tick.load(Ordering::Relaxed),
                         holding: shared.holding.load(Ordering::Relaxed),
                         refused: shared.refused.lock().map(|r| *r).unwrap_or_default(),
+                        witness: shared.witness.lock().ok().and_then(|w| w.clone()),
                     };
                     let _ = publish(&session, &hb_key, &hb);
                 }

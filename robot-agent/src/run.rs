@@ -77,8 +77,10 @@ pub fn run(
         let ticked = drain(nodes.ticked())? > 0;
         let now = clock.now();
         let mut decided = false;
+        let mut beaten = false;
         while let Ok(m) = inbox.try_recv() {
             decided |= matches!(m, Inbound::Decision(_));
+            beaten |= matches!(m, Inbound::Beat(_));
             take(control, m, now);
         }
         for r in control.take_reports() {
@@ -128,6 +130,18 @@ pub fn run(
             .store(control.holding(now), Ordering::Relaxed);
         if let Ok(mut r) = shared.refused.lock() {
             *r = control.refused();
+        }
+        if (decided || beaten)
+            && let Ok(mut w) = shared.witness.lock()
+        {
+            let now_w = control.witness();
+            if let Some(n) = &now_w
+                && !n.decisions.is_empty()
+                && w.as_ref() != Some(n)
+            {
+                tracing::info!(robot = %control.robot(), epoch = n.epoch, seqs = ?n.decisions.iter().map(|d| d.seq).collect::<Vec<_>>(), "witnessing authorizations to a restarted master");
+            }
+            *w = now_w;
         }
     }
 }

@@ -2,7 +2,7 @@
 //! restarted master to resume and by `fleet timeline` to draw the run
 //! (docs/formats.md §11).
 //!
-//! File: the magic `MHJOURNAL1\n`, then records of `[length u32 LE][CRC-32 u32 LE]
+//! File: the magic `MHJOURNAL2\n`, then records of `[length u32 LE][CRC-32 u32 LE]
 //! [payload]`, each payload an [`Entry`] in the project's codec. Records are flushed
 //! to disk in batches.
 //!
@@ -24,8 +24,11 @@ use crate::codec::{from_bytes, to_bytes};
 use crate::program::ProgramHash;
 use crate::protocol::{Decision, Report};
 
-/// First bytes of a journal.
-pub const MAGIC: &[u8; 11] = b"MHJOURNAL1\n";
+/// First bytes of a journal (format 2: decisions carry their seal).
+pub const MAGIC: &[u8; 11] = b"MHJOURNAL2\n";
+
+/// The first bytes of a journal of an earlier format, which this build refuses.
+const OLDER_MAGIC: &[u8; 10] = b"MHJOURNAL1";
 
 /// What a record says.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
@@ -123,6 +126,12 @@ pub enum JournalError {
         /// The error.
         source: std::io::Error,
     },
+    /// A journal of an earlier format.
+    #[error("{path}: a journal of an earlier manyhands (format 1); this build reads format 2")]
+    OlderFormat {
+        /// The file.
+        path: String,
+    },
     /// Not a journal.
     #[error("{path}: not a manyhands journal (bad magic)")]
     BadMagic {
@@ -168,6 +177,11 @@ pub fn read(path: &Path) -> Result<Contents, JournalError> {
 
 /// Parses journal bytes.
 pub fn parse(bytes: &[u8], origin: &str) -> Result<Contents, JournalError> {
+    if bytes.starts_with(OLDER_MAGIC) {
+        return Err(JournalError::OlderFormat {
+            path: origin.into(),
+        });
+    }
     if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
         return Err(JournalError::BadMagic {
             path: origin.into(),

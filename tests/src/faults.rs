@@ -141,8 +141,71 @@ fn manifest(c: &Case) -> String {
             restart(c.agent_restart)
         ));
     }
-    m.push_str(&format!("\n[[fault]]\n{}\n", c.fault));
+    if !c.fault.is_empty() {
+        m.push_str(&format!("\n[[fault]]\n{}\n", c.fault));
+    }
     m
+}
+
+/// The run's first master kills itself (SIGKILL) right after publishing its
+/// `n`-th authorization, before the records behind it are written (the master's
+/// `MANYHANDS_FAULT_MASTER_KILL_AFTER_AUTHORIZATION` fault); the launcher
+/// restarts it. Returns the result and the journal, checked whole (no record
+/// lost or numbered twice, no state authorized twice).
+pub fn master_killed_before_durable(task: &str, n: u32) -> (Value, Journal) {
+    let _guard = fleet_lock();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("run");
+    let run = run_id(&format!("{task}undurable"));
+    let c = Case {
+        task,
+        name: "master",
+        on_loss: "recover",
+        agent_restart: false,
+        master_restart: true,
+        spares: false,
+        fault: String::new(),
+        victim: None,
+        pace: None,
+    };
+    let path = dir.path().join(format!("{task}-undurable.toml"));
+    std::fs::write(&path, manifest(&c)).expect("manifest");
+    let o = crate::run(
+        std::process::Command::new(crate::bin("fleet"))
+            .args([
+                "up",
+                path.to_str().expect("utf-8 path"),
+                "--out",
+                out.to_str().expect("utf-8 path"),
+                "--run-id",
+                &run,
+                "--json",
+                "--timeout-s",
+                "180",
+            ])
+            .env(
+                "MANYHANDS_FAULT_MASTER_KILL_AFTER_AUTHORIZATION",
+                format!("1:{n}"),
+            ),
+        Duration::from_secs(240),
+    );
+    let r: Value = serde_json::from_str(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "fleet up printed its result ({e}): {}\n{}",
+            o.stdout, o.stderr
+        )
+    });
+    let journal = read(&out.join("journal.mhj")).expect("journal");
+    journal_whole(&journal);
+    let log = std::fs::read_to_string(out.join("logs/master.log")).unwrap_or_default();
+    assert!(
+        log.contains("killed after publishing an authorization"),
+        "the first master was killed by the fault: {}",
+        log.lines().rev().take(20).collect::<Vec<_>>().join("\n")
+    );
+    assert_eq!(r["world"]["dropped"], false, "nothing was dropped");
+    assert_clean(&run);
+    (r, journal)
 }
 
 /// Column `name` of the world's CSV by tick.

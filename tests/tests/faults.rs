@@ -280,3 +280,50 @@ fn task4_killed_agent_work_goes_to_a_spare() {
 task_faults!(task2, "task2");
 task_faults!(task3, "task3");
 task_faults!(task4, "task4");
+
+/// The master publishes an authorization before it is durable: killed in
+/// between, it leaves it only with the agents that heard it. Its successor takes
+/// it back from their witnesses before it decides anything — it neither
+/// authorizes the state again (the journal holds each state's authorization
+/// once, the adopted one journalled by the second master) nor loses it (the run
+/// completes and the world's predicate holds).
+fn killed_between_publishing_and_journalling(task: &str, n: u32) {
+    let (r, journal) = manyhands_tests::faults::master_killed_before_durable(task, n);
+    succeeded(&r);
+    assert_eq!(
+        r["success"], true,
+        "the task succeeded: {:#}",
+        r["world"]["predicate"]
+    );
+    assert_eq!(r["journal"]["masters"], 2, "a second master resumed");
+    // The adopted authorization: a decision of the first master journalled after
+    // the second opened the journal.
+    let mut opened = 0;
+    let adopted: Vec<u64> = journal
+        .entries
+        .iter()
+        .filter_map(|e| match &e.event {
+            manyhands_shared::journal::Event::Opened { epoch, .. } => {
+                opened = opened.max(*epoch);
+                None
+            }
+            manyhands_shared::journal::Event::Decision(d) if d.epoch < opened => Some(d.seq),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        adopted.len(),
+        1,
+        "the authorization the first master published last was taken back once from the witnesses: {adopted:?}"
+    );
+}
+
+#[test]
+fn task3_master_killed_between_publishing_and_journalling_an_authorization() {
+    killed_between_publishing_and_journalling("task3", 3);
+}
+
+#[test]
+fn task4_master_killed_between_publishing_and_journalling_an_authorization() {
+    killed_between_publishing_and_journalling("task4", 2);
+}

@@ -283,6 +283,7 @@ fn forge_for_the_master(s: &Session, keys: &FleetKeys, hash: ProgramHash, lift1:
         tick: 0,
         holding: true,
         refused: RefusedCounts::default(),
+        witness: None,
     };
     put(s, keys.heartbeat("lift-2"), encode(&hb));
 }
@@ -300,6 +301,7 @@ fn forge_for_the_agents(s: &Session, keys: &FleetKeys, hash: ProgramHash) {
             reason: "forged".into(),
             completed: false,
         },
+        seal: [0; 16],
     };
     put(s, keys.decision(), encode(&stop));
     let hold = Decision {
@@ -310,6 +312,7 @@ fn forge_for_the_agents(s: &Session, keys: &FleetKeys, hash: ProgramHash) {
         kind: DecisionKind::Hold {
             reason: "forged".into(),
         },
+        seal: [0; 16],
     };
     put(s, keys.decision(), encode(&hold));
     let forged = Decision {
@@ -321,6 +324,7 @@ fn forge_for_the_agents(s: &Session, keys: &FleetKeys, hash: ProgramHash) {
             reason: "forged".into(),
             completed: true,
         },
+        seal: [0; 16],
     };
     put(s, keys.decision(), encode(&forged));
 }

@@ -241,6 +241,7 @@ fn a_robot_reaches_only_its_keys(f: &Fleet, hash: ProgramHash) {
         tick: 0,
         holding: false,
         refused: Default::default(),
+        witness: None,
     }));
     let lines = f.client(serde_json::json!([
         f.open(Some("agent-lift-1")),
@@ -319,6 +320,7 @@ fn forged_decision(hash: ProgramHash, seq: u64, kind: DecisionKind) -> String {
         seq,
         in_reply_to: None,
         kind,
+        seal: [0; 16],
     }))
 }
 
@@ -337,6 +339,7 @@ fn a_forged_token_and_heartbeats_for_a_robot_do_not_hide_its_death() {
             tick: 0,
             holding: false,
             refused: Default::default(),
+            witness: None,
         }))
     };
     let real = running["robots"]

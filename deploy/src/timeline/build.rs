@@ -390,6 +390,7 @@ mod tests {
                 seq: self.decisions,
                 in_reply_to: None,
                 kind,
+                seal: [0; 16],
             }));
         }
         fn report(&mut self, robot: &str, t_s: f64, kind: ReportKind) {

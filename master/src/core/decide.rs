@@ -3,7 +3,7 @@
 //! end of the run; the recovery's actions carried out.
 
 use manyhands_shared::journal::Event;
-use manyhands_shared::protocol::{Authorization, Decision, DecisionKind};
+use manyhands_shared::protocol::{Authorization, Decision, DecisionKind, seal};
 
 use super::{Core, Effect, Phase};
 use crate::recovery::{Action, Plan, SlotRecovery};
@@ -13,13 +13,15 @@ impl Core {
     /// grants something, then published.
     pub(crate) fn decide(&mut self, kind: DecisionKind, in_reply_to: Option<(String, u64)>) {
         self.seq += 1;
-        let d = Decision {
+        let mut d = Decision {
             program: self.hash,
             epoch: self.epoch,
             seq: self.seq,
             in_reply_to,
             kind,
+            seal: [0; 16],
         };
+        d.seal = seal(&self.settings.decision_key, &d);
         let run = self.settings.fleet.as_str();
         tracing::info!(run, seq = d.seq, kind = decision_name(&d.kind), args = %decision_args(&d.kind), "decision");
         if let DecisionKind::Authorize(list) = &d.kind {
@@ -28,18 +30,29 @@ impl Core {
                 tracing::info!(run, robot = %a.robot, state, slot = a.slot, seq = d.seq, "authorized");
             }
         }
-        // What lets robots move, admits an incarnation or ends the run is durable
-        // before anyone hears of it, so a restarted master never grants it twice.
-        // An `Ack` grants nothing and a `Hold` only stops robots: they go out at
-        // once and reach the disk with the next batch (a restarted master skips
-        // ahead in numbers, so one lost with a crash is never reused).
+        // An authorization goes out first and is made durable after: every agent
+        // hears it and keeps it, and a master that died in between is succeeded by
+        // one that takes it back from their witnesses before it decides anything
+        // (`inbound::adopt`), so it never grants a state twice. What admits an
+        // incarnation, resyncs a robot or ends the run is durable before anyone
+        // hears of it. An `Ack` grants nothing and a `Hold` only stops robots: they
+        // go out at once and reach the disk with the next batch (a restarted master
+        // skips ahead in numbers, so one lost with a crash is never reused).
+        let authorizes = matches!(d.kind, DecisionKind::Authorize(_));
+        let witnessed = authorizes && self.run_on_disk;
+        self.run_on_disk |= authorizes;
         let grants = !matches!(d.kind, DecisionKind::Ack | DecisionKind::Hold { .. });
         self.effects
             .push(Effect::Journal(Event::Decision(d.clone())));
-        if grants {
-            self.effects.push(Effect::Sync);
+        if witnessed {
+            self.effects.push(Effect::Publish(d));
+            self.effects.push(Effect::SyncSoon);
+        } else {
+            if grants {
+                self.effects.push(Effect::Sync);
+            }
+            self.effects.push(Effect::Publish(d));
         }
-        self.effects.push(Effect::Publish(d));
     }
 
     /// Authorizes what the net allows now, answering `in_reply_to` (an `Ack` if
@@ -219,7 +232,7 @@ impl Core {
 
     /// Tells `robot` to take `slot` up: replay `plan.catch_up`, then the slot's
     /// current state (at its recorded step when `plan.from_step`).
-    fn resync(&mut self, robot: &str, slot: u16, plan: Plan) {
+    pub(crate) fn resync(&mut self, robot: &str, slot: u16, plan: Plan) {
         let current = self.coord.current(slot).unwrap_or(0);
         let active = self.coord.active(slot).is_some();
         let p = self.progress[slot as usize].clone();
@@ -229,11 +242,18 @@ impl Core {
             (0, None)
         };
         let reports_seen = self.registry.get(robot).map(|r| r.report_seq).unwrap_or(0);
+        // A spare replays up to where the slot is now (a witness taken since the
+        // plan was made may have moved it on).
+        let catch_up = if plan.catch_up.is_empty() {
+            plan.catch_up
+        } else {
+            crate::recovery::Fleet::catch_up(&super::facts::Facts(self), slot)
+        };
         self.decide(
             DecisionKind::Resync {
                 robot: robot.to_string(),
                 slot,
-                catch_up: plan.catch_up,
+                catch_up,
                 state: current,
                 start: active,
                 step,

@@ -6,11 +6,13 @@
 use std::time::Instant;
 
 use manyhands_shared::journal::Event;
-use manyhands_shared::protocol::{DecisionKind, Heartbeat, Report, ReportKind};
+use manyhands_shared::protocol::{
+    Decision, DecisionKind, Heartbeat, Report, ReportKind, sealed_by,
+};
 
 use super::facts::Facts;
 use super::{Core, Effect, Phase, SlotProgress};
-use crate::recovery::{Recovery, SlotRecovery};
+use crate::recovery::{Plan, Recovery, SlotRecovery};
 use crate::refused::Reason;
 
 impl Core {
@@ -116,6 +118,18 @@ impl Core {
         r.holding = h.holding;
         r.decision_seq = h.decision_seq;
         r.refused = h.refused;
+        if let Some(w) = h.witness.filter(|w| w.epoch == self.epoch) {
+            if !w.decisions.is_empty() && !r.witnessed {
+                tracing::info!(robot = %h.robot, seqs = ?w.decisions.iter().map(|d| d.seq).collect::<Vec<_>>(), "a witness of authorizations");
+            }
+            r.witnessed = true;
+            for d in w.decisions {
+                self.adopt(key, &h.robot, d, at);
+            }
+        }
+        let Some(r) = self.registry.robots.get_mut(&h.robot) else {
+            return;
+        };
         let token = r.token_up();
         // A lost robot heard again — it was cut off or frozen, not dead: this
         // heartbeat came after its loss, and its session's token is up. Or a newer
@@ -134,7 +148,7 @@ impl Core {
             } => *robot == h.robot && *lost_incarnation <= h.incarnation,
             _ => false,
         });
-        if waiting && token && matches!(self.phase, Phase::Running) {
+        if waiting && token && matches!(self.phase, Phase::Running) && !self.gathering(at) {
             let (robot, inc) = (h.robot.clone(), h.incarnation);
             self.run_recovery(|rec, f| rec.heard(&robot, inc, f, at));
         }
@@ -236,9 +250,20 @@ impl Core {
                                 .push(Effect::Journal(Event::Fired { transition: t }));
                         }
                         self.track(r, Some(at));
-                        if matches!(self.phase, Phase::Running) {
+                        if self.gathering(at) {
+                            // What it enables may be what a lost authorization
+                            // granted: granted (or adopted) once the witnesses
+                            // are in, with the resume.
+                            self.decide(DecisionKind::Ack, Some((r.robot.clone(), r.seq)));
+                        } else if matches!(self.phase, Phase::Running) {
                             self.authorize(Some((r.robot.clone(), r.seq)));
                         }
+                    }
+                    Err(_) if self.coord.past(*slot, *state) => {
+                        // Sent again after a resync: the master has it from a
+                        // witness already (or took it before).
+                        self.track(r, Some(at));
+                        self.decide(DecisionKind::Ack, Some((r.robot.clone(), r.seq)));
                     }
                     Err(e) => {
                         tracing::debug!(robot = %r.robot, error = %e, "refused a completion");
@@ -368,7 +393,8 @@ impl Core {
             },
             Some((r.robot.clone(), r.seq)),
         );
-        if matches!(self.phase, Phase::Running) {
+        // While a restarted master gathers witnesses its heartbeats take it up.
+        if matches!(self.phase, Phase::Running) && !self.gathering(at) {
             let robot = r.robot.clone();
             self.run_recovery(|rec, f| rec.heard(&robot, incarnation, f, at));
         }
@@ -470,7 +496,9 @@ impl Core {
                     let why = format!("no heartbeat for {} ms", deadline.as_millis());
                     self.lose(slot, &id, inc, &why, now);
                 }
-                if matches!(self.phase, Phase::Running) {
+                // A reassignment's catch-up is planned from where the slot is:
+                // not before the witnesses may have moved it.
+                if matches!(self.phase, Phase::Running) && !self.gathering(now) {
                     self.run_recovery(|rec, f| rec.tick(f, now));
                 }
                 // A robot heard again after a master restart.
@@ -481,9 +509,102 @@ impl Core {
         Ok(())
     }
 
-    /// Robots a restarted master waits to hear from, heard now.
+    /// An authorization an earlier master published that an agent witnesses back
+    /// (this master's journal may not hold it: the master publishes first and
+    /// makes it durable after). Taken once, and only with the seal of the run's
+    /// decision key, numbered past this master's journal and before its own
+    /// decisions: its firings are replayed — the finish of every state of its
+    /// slots before the granted one, then the grant — and it is journalled as the
+    /// earlier master would have. A decision that does not fit the net (its
+    /// firings are not enabled) changes nothing.
+    fn adopt(&mut self, key: &str, witness: &str, d: Decision, at: Instant) {
+        if self.known.contains(&d.seq) {
+            return;
+        }
+        let DecisionKind::Authorize(list) = &d.kind else {
+            return;
+        };
+        if !sealed_by(&self.settings.decision_key, &d)
+            || d.program != self.hash
+            || d.epoch >= self.epoch
+            || d.seq >= self.first_seq
+        {
+            self.refuse(key, Reason::Unsealed, at);
+            return;
+        }
+        self.known.insert(d.seq);
+        let before = self.coord.fired().len();
+        for a in list {
+            while let Some(k) = self.coord.active(a.slot) {
+                if k >= a.state || self.coord.finish(a.slot, k).is_err() {
+                    break;
+                }
+            }
+        }
+        for a in list {
+            if self.coord.active(a.slot) != Some(a.state) && !self.coord.past(a.slot, a.state) {
+                let _ = self.coord.start(a.slot, a.state);
+            }
+        }
+        let fired: Vec<u32> = self.coord.fired()[before..].to_vec();
+        tracing::info!(run = %self.settings.fleet, seq = d.seq, epoch = d.epoch, args = %super::decide::decision_args(&d.kind), fired = fired.len(), "adopted a witnessed authorization");
+        for t in fired {
+            self.effects
+                .push(Effect::Journal(Event::Fired { transition: t }));
+        }
+        let slots: Vec<u16> = list.iter().map(|a| a.slot).collect();
+        self.effects.push(Effect::Journal(Event::Decision(d)));
+        self.effects.push(Effect::Sync);
+        if self.gather_until.is_none() && matches!(self.phase, Phase::Running) {
+            // A witness late for the gathering (its link was cut): its slots' other
+            // robots were resynchronised with where the journal had them. Each is
+            // told again where its slot is now — the robot that missed the grant
+            // enters it; one already in it goes on.
+            for slot in slots {
+                let robot = self.slot_robot[slot as usize].clone();
+                if robot == witness {
+                    continue;
+                }
+                let plan = match &self.recovery.slots()[slot as usize] {
+                    SlotRecovery::CatchingUp { plan, .. } => plan.clone(),
+                    _ => Plan::resume(),
+                };
+                self.resync(&robot, slot, plan);
+            }
+        }
+    }
+
+    /// Whether a restarted master still gathers the agents' witnesses: until every
+    /// robot serving an unfinished slot has witnessed, or a heartbeat deadline
+    /// passed (a live agent witnesses within two beats of hearing the master). Meanwhile nobody is
+    /// resynchronised with a position a witness still to come may move, and
+    /// nothing is authorized that a lost authorization may have granted already.
+    pub(crate) fn gathering(&mut self, now: Instant) -> bool {
+        let Some(until) = self.gather_until else {
+            return false;
+        };
+        let missing = (0..self.slot_robot.len()).any(|slot| {
+            !self.coord.done(slot as u16)
+                && !self
+                    .registry
+                    .get(&self.slot_robot[slot])
+                    .is_some_and(|r| r.witnessed)
+        });
+        if now < until && missing {
+            return true;
+        }
+        tracing::info!(run = %self.settings.fleet, complete = !missing, "the agents' witnesses are in");
+        self.gather_until = None;
+        false
+    }
+
+    /// Robots a restarted master waits to hear from, heard now (once the
+    /// witnesses are in).
     fn confirm_present(&mut self, now: Instant) {
         let deadline = self.settings.deadlines.heartbeat_deadline;
+        if self.gathering(now) {
+            return;
+        }
         for slot in 0..self.slot_robot.len() {
             if !matches!(
                 self.recovery.slots()[slot],

@@ -36,6 +36,9 @@ pub enum Effect {
     Journal(Event),
     /// Make every record appended so far durable before going on.
     Sync,
+    /// Make every record appended so far durable soon, without waiting (after an
+    /// authorization is published: the agents are its witnesses meanwhile).
+    SyncSoon,
     /// Publish a decision (already journalled).
     Publish(Decision),
     /// Log a summary of refused messages.
@@ -87,6 +90,9 @@ pub struct Settings {
     pub deadlines: Deadlines,
     /// What to do then.
     pub policy: Policy,
+    /// The run's decision key: every master of the run seals its decisions with
+    /// it, and takes back only sealed ones from the agents' witnesses.
+    pub decision_key: [u8; 32],
 }
 
 /// How far a restarted master's decision numbers jump past the journal's last,
@@ -125,6 +131,23 @@ pub struct Core {
     attentive_since: Instant,
     /// Incarnations this master issued so far.
     issued_count: u64,
+    /// Per earlier master (epoch), the last of its decisions the journal held
+    /// when this master started.
+    journal_heads: Vec<(u32, u64)>,
+    /// This master's first decision number: every earlier master's are below.
+    first_seq: u64,
+    /// A restarted master gathers the agents' witnesses until then, at most: it
+    /// resynchronises nobody and authorizes nothing before every robot serving a
+    /// slot has witnessed (`inbound::gathering`).
+    gather_until: Option<Instant>,
+    /// Whether the journal shows the run started (its first authorization is
+    /// durable): until then an authorization is synced before it is published,
+    /// since a master that finds the run not started assembles it again and
+    /// gathers no witnesses.
+    run_on_disk: bool,
+    /// Decisions of earlier masters it knows: journalled, or adopted from a
+    /// witness.
+    known: std::collections::BTreeSet<u64>,
     effects: Vec<Effect>,
 }
 
@@ -156,6 +179,11 @@ impl Core {
             last_tick: None,
             attentive_since: now,
             issued_count: 0,
+            journal_heads: Vec::new(),
+            first_seq: 1,
+            gather_until: None,
+            run_on_disk: false,
+            known: std::collections::BTreeSet::new(),
             effects: Vec::new(),
             settings,
         };
@@ -183,6 +211,7 @@ impl Core {
             program: self.hash,
             epoch: self.epoch,
             seq: self.seq,
+            journal: self.journal_heads.clone(),
         }
     }
 

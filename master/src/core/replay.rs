@@ -71,6 +71,7 @@ impl Core {
         }
         c.epoch = r.prior_epoch + 1;
         c.seq += SEQ_GAP_ON_RESUME * r.masters.max(1);
+        c.first_seq = c.seq + 1;
         c.open_journal();
         if matches!(c.phase, Phase::Done { .. }) {
             return Ok(c);
@@ -87,6 +88,8 @@ impl Core {
         }
         tracing::info!(epoch = c.epoch, seq = c.seq, "resuming from the journal");
         c.phase = Phase::Running;
+        c.gather_until = Some(now + c.settings.deadlines.heartbeat_deadline);
+        c.run_on_disk = true;
         c.fire_lost_completions(&r.completions);
         let slots = c.slot_plans(&r.history);
         let (rec, actions) = Recovery::restarted(c.settings.policy, slots, &Facts(&c), now);
@@ -116,6 +119,11 @@ impl Core {
             }
             Event::Decision(d) => {
                 self.seq = self.seq.max(d.seq);
+                match self.journal_heads.iter_mut().find(|(e, _)| *e == d.epoch) {
+                    Some((_, last)) => *last = (*last).max(d.seq),
+                    None => self.journal_heads.push((d.epoch, d.seq)),
+                }
+                self.known.insert(d.seq);
                 r.masters = 1;
                 match &d.kind {
                     DecisionKind::Admit {

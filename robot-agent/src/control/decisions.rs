@@ -4,7 +4,9 @@
 
 use std::time::Instant;
 
-use manyhands_shared::protocol::{Decision, DecisionKind, MasterBeat, ReportKind, StepBaseline};
+use manyhands_shared::protocol::{
+    Decision, DecisionKind, MasterBeat, ReportKind, StepBaseline, Witness, unjournalled,
+};
 
 use super::Control;
 
@@ -15,6 +17,9 @@ use super::Control;
 const SEQ_SLACK: u64 = 1 << 21;
 /// How many master incarnations a decision may jump at once.
 const MAX_EPOCH_JUMP: u32 = 16;
+/// How many authorizations an agent keeps as witnesses: far more than a master
+/// publishes between two syncs of its journal.
+const KEPT: usize = 64;
 
 /// A resync's orders.
 struct Resync {
@@ -43,7 +48,26 @@ impl Control {
             self.last_master = Some(now);
             self.master_alive = true;
             self.beat_seq = self.beat_seq.max(b.seq);
+            if self.beat_master.as_ref().is_none_or(|(e, _)| b.epoch >= *e) {
+                self.beat_master = Some((b.epoch, b.journal.clone()));
+            }
         }
+    }
+
+    /// What this agent witnesses to the newest master it has heard: the
+    /// authorizations it took from earlier masters numbered past what that
+    /// master's journal held (`None` before any beat).
+    pub fn witness(&self) -> Option<Witness> {
+        let (epoch, journal) = self.beat_master.as_ref()?;
+        Some(Witness {
+            epoch: *epoch,
+            decisions: self
+                .kept
+                .iter()
+                .filter(|d| d.epoch < *epoch && unjournalled(journal, d))
+                .cloned()
+                .collect(),
+        })
     }
 
     /// Bytes on a decision key that are not a message (counted, never echoed).
@@ -86,6 +110,12 @@ impl Control {
             && *seq == awaited
         {
             self.awaiting = None;
+        }
+        if matches!(d.kind, DecisionKind::Authorize(_)) {
+            if self.kept.len() == KEPT {
+                self.kept.pop_front();
+            }
+            self.kept.push_back(d.clone());
         }
         match d.kind {
             DecisionKind::Start => self.ready = true,

@@ -77,6 +77,12 @@ pub struct Control {
     epoch: u32,
     /// The latest decision number the master's beat announced.
     beat_seq: u64,
+    /// The newest master heard by its beat: its epoch, and the last decision its
+    /// journal held when it started.
+    beat_master: Option<(u32, Vec<(u32, u64)>)>,
+    /// The latest authorizations taken (any robot's: every agent hears them all),
+    /// oldest first: the witnesses a restarted master may need.
+    kept: VecDeque<manyhands_shared::protocol::Decision>,
     ready: bool,
     held: bool,
     master_alive: bool,
@@ -141,6 +147,8 @@ impl Control {
             decision_seq: 0,
             epoch: 0,
             beat_seq: 0,
+            beat_master: None,
+            kept: VecDeque::new(),
             ready: false,
             held: false,
             master_alive: false,

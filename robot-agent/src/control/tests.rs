@@ -57,6 +57,7 @@ impl Rig {
             seq: self.seq,
             in_reply_to: None,
             kind,
+            seal: [0; 16],
         };
         self.c.on_decision(d, self.at(ms));
     }
@@ -87,6 +88,7 @@ impl Rig {
             program: self.hash,
             epoch: 1,
             seq: self.seq,
+            journal: Vec::new(),
         };
         self.c.on_beat(&b, self.at(ms));
         let f = self.frame();
@@ -229,6 +231,7 @@ fn a_decision_numbered_beyond_what_the_master_could_issue_is_refused() {
             reason: "forged".into(),
             completed: true,
         },
+        seal: [0; 16],
     };
     r.c.on_decision(forged, r.at(10));
     assert_eq!(r.c.refused().implausible, 1);
@@ -244,6 +247,7 @@ fn a_decision_numbered_beyond_what_the_master_could_issue_is_refused() {
         seq: r.seq + (1 << 20),
         in_reply_to: None,
         kind: DecisionKind::Resume,
+        seal: [0; 16],
     };
     r.c.on_decision(resumed, r.at(30));
     assert!(!r.c.holding(r.at(30)));
@@ -364,4 +368,41 @@ fn a_cut_off_robot_that_kept_its_state_carries_on() {
         30,
     );
     assert_eq!(names(&r.reports()), ["caught up"]);
+}
+
+#[test]
+fn a_restarted_masters_beat_makes_the_agent_witness_what_its_journal_lacks() {
+    let mut r = rig("r-0");
+    assert_eq!(
+        r.c.witness(),
+        None,
+        "no master heard yet: nothing to witness to"
+    );
+    r.admit(0);
+    r.authorize(0, 10);
+    r.authorize(1, 20);
+    // The first master's journal held decisions up to 2 (the admission and the
+    // first authorization); its successor, epoch 2, says so in its beat.
+    let b = MasterBeat {
+        program: r.hash,
+        epoch: 2,
+        seq: 1 << 20,
+        journal: vec![(1, 2)],
+    };
+    r.c.on_beat(&b, r.at(30));
+    let w = r.c.witness().expect("a witness for epoch 2");
+    assert_eq!(w.epoch, 2);
+    assert_eq!(
+        w.decisions.iter().map(|d| d.seq).collect::<Vec<_>>(),
+        [3],
+        "only the authorization past the journal, sealed as it came"
+    );
+    // A master that has it all: nothing to witness.
+    let b = MasterBeat {
+        journal: vec![(1, 3)],
+        epoch: 3,
+        ..b
+    };
+    r.c.on_beat(&b, r.at(40));
+    assert_eq!(r.c.witness().expect("witness").decisions, []);
 }

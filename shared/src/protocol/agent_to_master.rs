@@ -144,4 +144,21 @@ pub struct Heartbeat {
     pub holding: bool,
     /// What the agent has refused so far.
     pub refused: RefusedCounts,
+    /// Once it has heard a master's beat: what it witnesses to that master.
+    pub witness: Option<Witness>,
+}
+
+/// The authorizations an agent took from earlier masters that the master of
+/// `epoch` may not have on disk (past what its beat says its journal holds of
+/// their master, [`super::MasterBeat::journal`]), sealed
+/// as they were issued. A master publishes an authorization first and makes it
+/// durable after, so a master that died in between left it only with the agents;
+/// its successor adopts what they witness before it decides anything. Every agent
+/// hears every decision, so one witness of a decision is enough.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
+pub struct Witness {
+    /// The master incarnation witnessed to.
+    pub epoch: u32,
+    /// The decisions, oldest first.
+    pub decisions: Vec<super::Decision>,
 }

@@ -8,7 +8,7 @@ use bincode::{Decode, Encode};
 use crate::codec::{from_bytes, to_bytes};
 
 /// The protocol version this build speaks.
-pub const PROTOCOL_VERSION: u8 = 2;
+pub const PROTOCOL_VERSION: u8 = 3;
 
 /// A message of the fleet protocol: its type names its kind.
 pub trait Message: Encode + Decode<()> {
@@ -105,13 +105,14 @@ mod tests {
                 state: 2,
                 delay_ms: 0,
             }]),
+            seal: [9; 16],
         };
         let bytes = encode(&d);
         let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
         assert_eq!(
             hex,
-            "4d4844020707070707070707070707070707070707070707070707070707070707070707012a01066c6966742d3103020106\
-             6c6966742d31000200",
+            "4d4844030707070707070707070707070707070707070707070707070707070707070707012a01066c6966742d3103020106\
+             6c6966742d3100020009090909090909090909090909090909",
             "the wire format changed: bump PROTOCOL_VERSION and update this golden"
         );
         let back: Decision = decode(&bytes).expect("round trip");
@@ -130,6 +131,7 @@ mod tests {
             seq: 0,
             in_reply_to: None,
             kind: DecisionKind::Ack,
+            seal: [0; 16],
         });
         assert!(matches!(
             decode::<crate::protocol::Report>(&b),

@@ -114,6 +114,41 @@ pub struct Decision {
     pub in_reply_to: Option<(String, u64)>,
     /// What it says.
     pub kind: DecisionKind,
+    /// The master's seal: a keyed hash of everything above that only a master of
+    /// this run can make ([`seal`]). Agents keep the authorizations they took and
+    /// hand them back to a restarted master as witnesses ([`super::Witness`]); the
+    /// seal tells it they are decisions its predecessor issued, not forgeries.
+    pub seal: Seal,
+}
+
+/// Whether `d`, a decision of an earlier master, is past what a master's journal
+/// holds of its master (`journal`: per epoch, the last decision held).
+pub fn unjournalled(journal: &[(u32, u64)], d: &Decision) -> bool {
+    journal
+        .iter()
+        .find(|(e, _)| *e == d.epoch)
+        .is_none_or(|(_, last)| d.seq > *last)
+}
+
+/// A decision's seal (the first 16 bytes of a BLAKE3 keyed hash).
+pub type Seal = [u8; 16];
+
+/// The seal of `d` under `key` (the run's decision key, which only masters hold):
+/// BLAKE3 keyed hash of the decision's encoding with its seal zeroed.
+pub fn seal(key: &[u8; 32], d: &Decision) -> Seal {
+    let mut unsealed = d.clone();
+    unsealed.seal = [0; 16];
+    let h = blake3::keyed_hash(key, &crate::codec::to_bytes(&unsealed));
+    let mut out = [0; 16];
+    out.copy_from_slice(&h.as_bytes()[..16]);
+    out
+}
+
+/// Whether `d` carries the seal of `key`.
+pub fn sealed_by(key: &[u8; 32], d: &Decision) -> bool {
+    // Constant time is not needed: a wrong guess teaches nothing but that it is
+    // wrong, and every refusal is counted.
+    seal(key, d) == d.seal
 }
 
 impl super::Message for Decision {
@@ -133,4 +168,10 @@ pub struct MasterBeat {
     pub epoch: u32,
     /// Latest decision's sequence number.
     pub seq: u64,
+    /// Per earlier master (epoch), the last of its decisions the journal held when
+    /// this master started: agents witness back every authorization of an earlier
+    /// master numbered past its entry, or of a master missing here
+    /// ([`super::Witness`]), since a master publishes an authorization before it
+    /// is on disk.
+    pub journal: Vec<(u32, u64)>,
 }

@@ -4,6 +4,9 @@ pub mod agent_to_master;
 pub mod codec;
 pub mod master_to_agent;
 
-pub use agent_to_master::{Heartbeat, RefusedCounts, Report, ReportKind};
+pub use agent_to_master::{Heartbeat, RefusedCounts, Report, ReportKind, Witness};
 pub use codec::{Kind, Message, PROTOCOL_VERSION, WireError, decode, encode};
-pub use master_to_agent::{Authorization, Decision, DecisionKind, MasterBeat, StepBaseline};
+pub use master_to_agent::{
+    Authorization, Decision, DecisionKind, MasterBeat, Seal, StepBaseline, seal, sealed_by,
+    unjournalled,
+};

@@ -250,6 +250,8 @@ fn heartbeats(
                         tick: s.tick.load(Ordering::Relaxed),
                         holding: s.holding.load(Ordering::Relaxed),
                         refused: s.refused.lock().map(|r| *r).unwrap_or_default(),
+                        // No bench restarts the master: nothing to witness.
+                        witness: None,
                     };
                     let _ = publish(&session, key, &hb);
                 }
@@ -401,6 +403,7 @@ fn decide(
         seq,
         in_reply_to,
         kind,
+        seal,
     } = d;
     let DecisionKind::Authorize(list) = kind else {
         let d = Decision {
@@ -409,6 +412,7 @@ fn decide(
             seq,
             in_reply_to,
             kind,
+            seal,
         };
         for r in robots.iter_mut() {
             r.control.on_decision(d.clone(), now);
@@ -438,6 +442,9 @@ fn decide(
             seq,
             in_reply_to: in_reply_to.clone(),
             kind: DecisionKind::Authorize(list),
+            // Each control keeps only its own part: its seal no longer matches,
+            // so these agents witness nothing (no bench restarts the master).
+            seal,
         };
         r.control.on_decision(d, now);
     }

@@ -12,6 +12,7 @@ use std::collections::VecDeque;
 use manyhands_shared::program::ProgramHash;
 use manyhands_shared::protocol::{
     Decision, DecisionKind, Heartbeat, MasterBeat, RefusedCounts, Report, ReportKind, StepBaseline,
+    Witness, unjournalled,
 };
 
 /// How long every state of the test program takes, ms of working time.
@@ -64,6 +65,10 @@ pub struct Proc {
     decision_seq: u64,
     epoch: u32,
     beat_seq: u64,
+    /// The newest master's (epoch, journal_seq), from its beat.
+    beat_master: Option<(u32, Vec<(u32, u64)>)>,
+    /// Authorizations taken, the witnesses (the agent keeps its last 64).
+    kept: VecDeque<Decision>,
     last_master_ms: Option<u64>,
     last_joined_ms: Option<u64>,
     now_ms: u64,
@@ -96,6 +101,8 @@ impl Proc {
             decision_seq: 0,
             epoch: 0,
             beat_seq: 0,
+            beat_master: None,
+            kept: VecDeque::new(),
             last_master_ms: None,
             last_joined_ms: None,
             now_ms: 0,
@@ -172,6 +179,15 @@ impl Proc {
             tick: self.now_ms,
             holding: self.holding(),
             refused: RefusedCounts::default(),
+            witness: self.beat_master.as_ref().map(|(epoch, journal)| Witness {
+                epoch: *epoch,
+                decisions: self
+                    .kept
+                    .iter()
+                    .filter(|d| d.epoch < *epoch && unjournalled(journal, d))
+                    .cloned()
+                    .collect(),
+            }),
         }
     }
 
@@ -189,6 +205,9 @@ impl Proc {
         if b.program == self.hash && self.plausible(b.epoch, b.seq) {
             self.last_master_ms = Some(self.now_ms);
             self.beat_seq = self.beat_seq.max(b.seq);
+            if self.beat_master.as_ref().is_none_or(|(e, _)| b.epoch >= *e) {
+                self.beat_master = Some((b.epoch, b.journal.clone()));
+            }
         }
     }
 
@@ -227,6 +246,12 @@ impl Proc {
         self.last_master_ms = Some(self.now_ms);
         self.decision_seq = d.seq;
         self.epoch = self.epoch.max(d.epoch);
+        if matches!(d.kind, DecisionKind::Authorize(_)) {
+            if self.kept.len() == 64 {
+                self.kept.pop_front();
+            }
+            self.kept.push_back(d.clone());
+        }
         match &d.kind {
             DecisionKind::Start => self.ready = true,
             DecisionKind::Admit {

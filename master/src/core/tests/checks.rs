@@ -62,6 +62,11 @@ impl World {
     /// A decision going out now: numbered past every one before it, no state
     /// authorized twice, a joint state's member only while its partners have
     /// robots or the fleet holds.
+    ///
+    /// Authorized twice is allowed in one case only, the price of publishing an
+    /// authorization before it is durable: the first never reached the disk, and
+    /// every agent process that heard it is dead — nobody is left to witness it
+    /// (the whole fleet and its master died within one sync of the journal).
     pub(super) fn check_published(&mut self, d: &Decision) {
         if let Some(last) = self.published.last() {
             assert!(
@@ -75,13 +80,30 @@ impl World {
         }
         if let DecisionKind::Authorize(list) = &d.kind {
             for a in list {
-                assert!(
-                    self.authorized.insert((a.slot, a.state)),
-                    "(b) slot {} state {} authorized twice (decision {})",
-                    a.slot,
-                    a.state,
-                    d.seq
-                );
+                if let Some(&first) = self.authorized.get(&(a.slot, a.state)) {
+                    let on_disk = self
+                        .disk
+                        .iter()
+                        .any(|e| matches!(e, Event::Decision(x) if x.seq == first));
+                    let witness_alive = self.heard_by.get(&first).is_some_and(|hs| {
+                        hs.iter().any(|(i, session)| {
+                            self.robots[*i]
+                                .proc
+                                .as_ref()
+                                .is_some_and(|p| p.session == *session)
+                        })
+                    });
+                    assert!(
+                        !on_disk && !witness_alive,
+                        "(b) slot {} state {} authorized twice (decision {}, first {first}: on disk {on_disk}, a witness alive {witness_alive})\n{}",
+                        a.slot,
+                        a.state,
+                        d.seq,
+                        self.story()
+                    );
+                    self.unwitnessed_regrants += 1;
+                }
+                self.authorized.insert((a.slot, a.state), d.seq);
                 // A joint state's member goes out while its partner has no robot
                 // only if the fleet holds: it waits for the resume.
                 for p in self.partners(a.slot, a.state) {
@@ -123,10 +145,11 @@ impl World {
             .collect();
         assert!(
             missing.is_empty(),
-            "(e) {} works on slot {} state {} without having performed its states {missing:?}",
+            "(e) {} works on slot {} state {} without having performed its states {missing:?}\n{}",
             r.id,
             m.slot,
-            m.state
+            m.state,
+            self.story()
         );
         if m.finished {
             self.robots[i].performed.insert((m.slot, m.state));

@@ -10,6 +10,8 @@
 
 use proptest::prelude::*;
 
+use manyhands_shared::runtime::Deadlines;
+
 use super::world::{BEAT_MS, DT_MS, SPARE, World, policy};
 use manyhands_shared::journal::Event;
 
@@ -96,8 +98,18 @@ fn run(
                 .max()
                 .unwrap_or(0);
             let lost = w.disk.iter().any(|e| matches!(e, Event::Lost { .. }));
+            // A restarted master hears nobody while it gathers the witnesses (a
+            // heartbeat deadline at most): a robot back meanwhile and gone again
+            // before it ends was not heard.
+            let gathered = if w.restarts > 0 {
+                Deadlines::default().heartbeat_deadline.as_millis() as u64
+            } else {
+                0
+            };
             prop_assert!(
-                (rejoin_ms == 0 && lost) || away + BEAT_MS + 2 * DT_MS >= rejoin_ms || unnoticed,
+                (rejoin_ms == 0 && lost)
+                    || away + BEAT_MS + 2 * DT_MS + gathered >= rejoin_ms
+                    || unnoticed,
                 "aborted though no robot stayed away {rejoin_ms} ms (at most {away} ms): {reason}\n{}",
                 w.story()
             );
@@ -143,6 +155,7 @@ fn the_random_faults_reach_restarts_recoveries_and_handovers() {
         any::<bool>(),
     );
     let (mut restarted, mut recovered, mut handed, mut aborted) = (0, 0, 0, 0);
+    let mut adopted = 0;
     for _ in 0..400 {
         let (steps, rejoin_s, reassign, spare) =
             cases.new_tree(&mut runner).expect("a case").current();
@@ -153,10 +166,26 @@ fn the_random_faults_reach_restarts_recoveries_and_handovers() {
         recovered += usize::from(completed && lost);
         handed += usize::from(completed && w.core.slot_robots().iter().any(|r| r == SPARE));
         aborted += usize::from(w.core.done().is_some_and(|d| !d.0));
+        // An authorization a dead master published before it was durable, taken
+        // back from the agents' witnesses: journalled after a later master opened.
+        let mut opened = 0;
+        adopted += usize::from(w.disk.iter().any(|e| match e {
+            Event::Opened { epoch, .. } => {
+                opened = opened.max(*epoch);
+                false
+            }
+            Event::Decision(d) => d.epoch < opened,
+            _ => false,
+        }));
     }
     assert!(
-        restarted > 40 && recovered > 40 && handed > 10 && aborted > 10,
+        restarted > 40 && recovered > 40 && handed > 10 && aborted > 10 && adopted > 10,
         "of 400 cases: completed through 2 restarts or more {restarted}, through a \
-         recovery {recovered}, the spare taking a slot {handed}; aborted {aborted}"
+         recovery {recovered}, the spare taking a slot {handed}; aborted {aborted}; \
+         an authorization taken back from the witnesses {adopted}"
+    );
+    eprintln!(
+        "of 400 cases: {restarted} through 2+ restarts, {recovered} through a recovery, \
+         {handed} handed to the spare, {aborted} aborted, {adopted} adopted a witnessed authorization"
     );
 }

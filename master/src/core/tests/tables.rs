@@ -235,6 +235,7 @@ fn a_report_sent_before_its_resync_arrived_loses_no_robot_twice() {
         tick: 0,
         holding: true,
         refused: Default::default(),
+        witness: None,
     };
     w.core.on_heartbeat("mh/f/heartbeat/t-0", hb, at);
     w.core.on_report(key, report(seen + 3, false), at);

@@ -5,7 +5,7 @@
 //! coming back as new incarnations, links cut, reports dropped, master restarts.
 //! Every invariant is checked where it could first be broken (a panic names it).
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -123,10 +123,19 @@ pub struct World {
     /// The journal file: records `..synced` are durable.
     pub(super) disk: Vec<Event>,
     pub(super) synced: usize,
+    /// What a `SyncSoon` asked to make durable: it is by the next step of time
+    /// (the journal's thread syncs within its batch), and a crash before loses it.
+    pub(super) soon: Option<usize>,
     pub(super) robots: Vec<Robot>,
     /// Every decision published, in order.
     pub(super) published: Vec<Decision>,
-    pub(super) authorized: BTreeSet<(u16, u16)>,
+    /// Each (slot, state) authorized, by the decision that did.
+    pub(super) authorized: BTreeMap<(u16, u16), u64>,
+    /// Per authorization published, the agent processes that took it: (robot,
+    /// session).
+    pub(super) heard_by: BTreeMap<u64, Vec<(usize, String)>>,
+    /// Authorizations granted again because nobody was left to witness them.
+    pub(super) unwitnessed_regrants: u32,
     /// An armed crash, and how many records the journal keeps of what was
     /// appended since the last sync.
     pub(super) crash: Option<(Crash, usize)>,
@@ -147,6 +156,7 @@ impl World {
             assemble_timeout: Duration::from_secs(60),
             deadlines: Deadlines::default(),
             policy,
+            decision_key: [5; 32],
         };
         let base = Instant::now();
         let core = Core::new(settings.clone(), program.clone(), hash, base);
@@ -184,9 +194,12 @@ impl World {
             core,
             disk: Vec::new(),
             synced: 0,
+            soon: None,
             robots,
             published: Vec::new(),
-            authorized: BTreeSet::new(),
+            authorized: BTreeMap::new(),
+            heard_by: BTreeMap::new(),
+            unwitnessed_regrants: 0,
             crash: None,
             restarts: 0,
             failed: None,
@@ -295,6 +308,7 @@ impl World {
         let kept = self.synced + keep.min(self.disk.len() - self.synced);
         self.disk.truncate(kept);
         self.synced = kept;
+        self.soon = None;
         self.check_disk();
         // Reports on their way to the dead master are lost, and the new master
         // has heard from nobody yet.
@@ -383,13 +397,26 @@ impl World {
                 self.check_journalled(&ev);
                 self.disk.push(ev);
             }
-            Effect::Sync => self.synced = self.disk.len(),
+            Effect::Sync => {
+                self.synced = self.disk.len();
+                self.soon = None;
+            }
+            Effect::SyncSoon => self.soon = Some(self.disk.len()),
             Effect::Publish(d) => {
                 self.check_published(&d);
-                for p in self.robots.iter_mut().filter_map(|r| r.proc.as_mut()) {
+                let mut heard = Vec::new();
+                for (i, r) in self.robots.iter_mut().enumerate() {
+                    let Some(p) = r.proc.as_mut() else { continue };
                     if let Err(why) = p.on_decision(&d) {
                         panic!("(a) {why}: {d:?}");
                     }
+                    heard.push((i, p.session.clone()));
+                }
+                if matches!(
+                    d.kind,
+                    manyhands_shared::protocol::DecisionKind::Authorize(_)
+                ) {
+                    self.heard_by.insert(d.seq, heard);
                 }
                 self.published.push(d);
             }
@@ -402,6 +429,9 @@ impl World {
         let end = self.now_ms + ms;
         while self.now_ms < end && !self.over() {
             self.now_ms += DT_MS;
+            if let Some(s) = self.soon.take() {
+                self.synced = self.synced.max(s);
+            }
             let now = self.now();
             for i in 0..self.robots.len() {
                 let r = &mut self.robots[i];
