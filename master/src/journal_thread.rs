@@ -148,3 +148,43 @@ fn run(mut w: Writer, rx: Receiver<Cmd>, batch: Duration, failed: Arc<Mutex<Opti
         fail(e);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use manyhands_shared::journal::read;
+
+    fn fault(n: u32) -> Event {
+        Event::Fault {
+            robot: None,
+            reason: format!("fault {n}"),
+        }
+    }
+
+    #[test]
+    fn a_sync_returns_once_the_records_are_on_disk_and_the_rest_follow_on_drop() {
+        let dir = std::env::temp_dir().join(format!("mh-jthread-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let p = dir.join("j.mhj");
+        let _ = std::fs::remove_file(&p);
+        let (w, old, _) = Writer::open(&p, Duration::from_secs(60)).expect("open");
+        assert!(old.is_empty());
+        let j = JournalThread::start(w, Duration::from_secs(60)).expect("thread");
+        for n in 0..3 {
+            j.append(fault(n)).expect("append");
+        }
+        j.sync().expect("sync");
+        assert_eq!(read(&p).expect("read").entries.len(), 3, "synced: on disk");
+        j.append(fault(3)).expect("append");
+        j.sync_soon().expect("sync soon");
+        drop(j);
+        let r = read(&p).expect("read");
+        assert_eq!(
+            r.entries.len(),
+            4,
+            "the rest is written when the thread ends"
+        );
+        assert!(!r.torn);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -242,9 +242,9 @@ impl Core {
             (0, None)
         };
         let reports_seen = self.registry.get(robot).map(|r| r.report_seq).unwrap_or(0);
-        // A spare replays up to where the slot is now (a witness taken since the
-        // plan was made may have moved it on).
-        let catch_up = if plan.catch_up.is_empty() {
+        // A spare (its plan does not resume a step) replays up to where the slot
+        // is now: a witness taken since the plan was made may have moved it on.
+        let catch_up = if plan.from_step {
             plan.catch_up
         } else {
             crate::recovery::Fleet::catch_up(&super::facts::Facts(self), slot)

@@ -532,20 +532,30 @@ impl Core {
             self.refuse(key, Reason::Unsealed, at);
             return;
         }
-        self.known.insert(d.seq);
-        let before = self.coord.fired().len();
+        // On a copy first: all of it fits the net, or none of it is taken.
+        let mut c = self.coord.clone();
+        let before = c.fired().len();
         for a in list {
-            while let Some(k) = self.coord.active(a.slot) {
-                if k >= a.state || self.coord.finish(a.slot, k).is_err() {
+            while let Some(k) = c.active(a.slot) {
+                if k >= a.state || c.finish(a.slot, k).is_err() {
                     break;
                 }
             }
         }
         for a in list {
-            if self.coord.active(a.slot) != Some(a.state) && !self.coord.past(a.slot, a.state) {
-                let _ = self.coord.start(a.slot, a.state);
+            if c.active(a.slot) != Some(a.state) && !c.past(a.slot, a.state) {
+                let _ = c.start(a.slot, a.state);
             }
         }
+        if !list
+            .iter()
+            .all(|a| c.active(a.slot) == Some(a.state) || c.past(a.slot, a.state))
+        {
+            tracing::warn!(run = %self.settings.fleet, seq = d.seq, args = %super::decide::decision_args(&d.kind), "a witnessed authorization that does not fit the net: left alone");
+            return;
+        }
+        self.known.insert(d.seq);
+        self.coord = c;
         let fired: Vec<u32> = self.coord.fired()[before..].to_vec();
         tracing::info!(run = %self.settings.fleet, seq = d.seq, epoch = d.epoch, args = %super::decide::decision_args(&d.kind), fired = fired.len(), "adopted a witnessed authorization");
         for t in fired {

@@ -145,11 +145,17 @@ impl World {
             .collect();
         assert!(
             missing.is_empty(),
-            "(e) {} works on slot {} state {} without having performed its states {missing:?}\n{}",
+            "(e) {} works on slot {} state {} without having performed its states {missing:?}\n{}\nDISK\n{}",
             r.id,
             m.slot,
             m.state,
-            self.story()
+            self.story(),
+            self.disk
+                .iter()
+                .filter(|e| !matches!(e, Event::Report(_)))
+                .map(|e| format!("{e:?}").chars().take(150).collect::<String>())
+                .collect::<Vec<_>>()
+                .join("\n")
         );
         if m.finished {
             self.robots[i].performed.insert((m.slot, m.state));

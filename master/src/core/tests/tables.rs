@@ -412,3 +412,70 @@ fn a_late_caught_up_of_the_robot_a_slot_was_handed_from_says_nothing_of_the_spar
         c.recovery().slots()
     );
 }
+
+/// A witness the run's masters did not seal — a forged authorization, or a real
+/// one altered — is refused, counted, and changes nothing; a sealed one the
+/// journal holds already is taken as known. (Adoption itself: the property test
+/// and `tests/tests/faults.rs`.)
+#[test]
+fn a_restarted_master_adopts_only_sealed_witnesses() {
+    use manyhands_shared::protocol::{Authorization, Witness, seal};
+    let mut w = World::new(policy(2_000, false), false);
+    w.advance(400);
+    w.restart(None, 0);
+    let epoch = w.core.epoch();
+    let inc = w.core.registry().get("t-0").expect("t-0").incarnation;
+    let before = w.core.coordinator().fired().to_vec();
+    let mut d = Decision {
+        program: w.hash,
+        epoch: epoch - 1,
+        seq: w.core.seq() - SEQ_GAP_ON_RESUME + 1,
+        in_reply_to: None,
+        kind: DecisionKind::Authorize(vec![Authorization {
+            robot: "t-0".into(),
+            slot: 0,
+            state: 3,
+            delay_ms: 0,
+        }]),
+        seal: [0; 16],
+    };
+    let hb = |d: &Decision| Heartbeat {
+        program: w.hash,
+        robot: "t-0".into(),
+        incarnation: inc,
+        decision_seq: 0,
+        tick: 0,
+        holding: true,
+        refused: Default::default(),
+        witness: Some(Witness {
+            epoch,
+            decisions: vec![d.clone()],
+        }),
+    };
+    let at = w.now();
+    w.core.on_heartbeat("mh/f/heartbeat/t-0", hb(&d), at);
+    assert_eq!(
+        w.core.refused().unsealed,
+        1,
+        "the unsealed witness is counted"
+    );
+    assert_eq!(w.core.coordinator().fired(), before, "and changes nothing");
+    // Sealed with the run's key, then altered: refused too.
+    d.seal = seal(&w.settings.decision_key, &d);
+    let mut altered = d.clone();
+    altered.seq += 1;
+    w.core.on_heartbeat("mh/f/heartbeat/t-0", hb(&altered), at);
+    assert_eq!(w.core.refused().unsealed, 2);
+    assert_eq!(w.core.coordinator().fired(), before);
+    // A genuine one the journal holds: known, nothing to do.
+    let held = w
+        .published
+        .iter()
+        .rev()
+        .find(|x| matches!(x.kind, DecisionKind::Authorize(_)) && x.epoch < epoch)
+        .cloned()
+        .expect("the first master authorized something");
+    w.core.on_heartbeat("mh/f/heartbeat/t-0", hb(&held), at);
+    assert_eq!(w.core.refused().unsealed, 2);
+    assert_eq!(w.core.coordinator().fired(), before);
+}
