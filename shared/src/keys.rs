@@ -15,8 +15,10 @@
 //! | `mh/F/alive/robot/R/T/Z` | agent (liveliness) | robot `R` of type `T` is up, from zenoh session `Z` |
 //!
 //! iceoryx2 (a robot's basic nodes), inside one host, under a per-run prefix set in
-//! the iceoryx2 configuration: `robot/R/<node>` for each sensor and motor node, and
-//! `robot/R/tick`, `robot/R/answer`, `robot/R/wake` for the events. The world's own
+//! the iceoryx2 configuration: `robot/R/sensors` (world → controller: every sensor's
+//! reading of a tick, one frame) and `robot/R/commands` (controller → world: every
+//! motor command and the answer, one frame), and `robot/R/tick`, `robot/R/answer`,
+//! `robot/R/wake` for the events. The world's own
 //! clock, under the same prefix: `world/clock` (world → anyone: tick, robot time,
 //! paused at a breakpoint) and `world/breakpoint` (a supervisor → world: pause at a
 //! robot time, release).
@@ -129,73 +131,22 @@ pub fn agent_process(robot: &str) -> String {
     format!("agent-{robot}")
 }
 
-/// A robot's basic nodes: its sensors and motor controllers.
+/// The two frames of a robot's basic nodes, each on one iceoryx2 service.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum BasicNode {
-    /// Jaw force sensor.
-    JawForce,
-    /// Jaw contact sensor.
-    Contact,
-    /// Gripper opening sensor.
-    Opening,
-    /// Lift height sensor.
-    LiftHeight,
-    /// Pose and odometry.
-    Odometry,
-    /// Inertial measurement unit.
-    Imu,
-    /// Forward distance ray.
-    Range,
-    /// Tool load (force on the gripper carriage).
-    Load,
-    /// Hardware status (held motors, rejected commands).
-    Status,
-    /// Base velocity motor controller.
-    BaseMotor,
-    /// Lift motor controller.
-    LiftMotor,
-    /// Gripper motor controller.
-    GripperMotor,
-    /// The controller's per-tick answer.
-    Answer,
+pub enum RobotFrame {
+    /// Robot → controller: every sensor node's reading of a tick.
+    Sensors,
+    /// Controller → robot: every motor command and the answer to a tick.
+    Commands,
 }
 
-impl BasicNode {
-    /// Every sensor node.
-    pub const SENSORS: [BasicNode; 9] = [
-        BasicNode::JawForce,
-        BasicNode::Contact,
-        BasicNode::Opening,
-        BasicNode::LiftHeight,
-        BasicNode::Odometry,
-        BasicNode::Imu,
-        BasicNode::Range,
-        BasicNode::Load,
-        BasicNode::Status,
-    ];
-
-    fn name(self) -> &'static str {
-        match self {
-            BasicNode::JawForce => "sensor/jaw_force",
-            BasicNode::Contact => "sensor/contact",
-            BasicNode::Opening => "sensor/opening",
-            BasicNode::LiftHeight => "sensor/lift_height",
-            BasicNode::Odometry => "sensor/odometry",
-            BasicNode::Imu => "sensor/imu",
-            BasicNode::Range => "sensor/range",
-            BasicNode::Load => "sensor/load",
-            BasicNode::Status => "sensor/status",
-            BasicNode::BaseMotor => "motor/base",
-            BasicNode::LiftMotor => "motor/lift",
-            BasicNode::GripperMotor => "motor/gripper",
-            BasicNode::Answer => "control/answer",
-        }
-    }
-}
-
-/// iceoryx2 service name of a basic node of robot `robot`.
-pub fn basic_node_service(robot: &str, node: BasicNode) -> String {
-    format!("robot/{robot}/{}", node.name())
+/// iceoryx2 service of robot `robot`'s frame `frame`.
+pub fn robot_frame_service(robot: &str, frame: RobotFrame) -> String {
+    let which = match frame {
+        RobotFrame::Sensors => "sensors",
+        RobotFrame::Commands => "commands",
+    };
+    format!("robot/{robot}/{which}")
 }
 
 /// iceoryx2 event service the world notifies when a robot's sensors of a tick are out.

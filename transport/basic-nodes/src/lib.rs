@@ -1,11 +1,13 @@
 //! A robot's basic nodes — its sensors and motor controllers (the paper's Fig. 9) —
 //! over iceoryx2 shared memory.
 //!
-//! [`payload`] is the contract: one `#[repr(C)]` type per node. [`RobotNodes`] is the
-//! robot's side (the simulated world opens it; a real robot's driver would too) and
-//! [`ControllerNodes`] the controller's side (the robot agent). Each tick the robot
-//! publishes every sensor and notifies `tick`; the controller answers with every
-//! motor command and notifies `answer`. Service names come from
+//! [`payload`] is the contract: one `#[repr(C)]` type per node, gathered in two
+//! frames. [`RobotNodes`] is the robot's side (the simulated world opens it; a real
+//! robot's driver would too) and [`ControllerNodes`] the controller's side (the robot
+//! agent). Each tick the robot publishes one [`payload::SensorFrame`] (every sensor's
+//! reading) and notifies `tick`; the controller answers with one
+//! [`payload::CommandFrame`] (every motor command and its answer) and notifies
+//! `answer`: one sample and one wake-up each way. Service names come from
 //! `manyhands_shared::keys`; every run has its own iceoryx2 prefix ([`config`]).
 //! [`clock`] is the world's clock: its tick and robot time, and breakpoints that
 //! pause it at a robot time ([`clock::WorldClock`], the client a supervisor opens).
@@ -14,10 +16,10 @@
 //!
 //! | module | owns |
 //! |---|---|
-//! | [`payload`] | the `#[repr(C)]` payload of every sensor and motor node |
-//! | `world_side` | [`RobotNodes`]: the robot's side — publish sensors, take motor commands |
-//! | `robot_side` | [`ControllerNodes`]: the controller's side — read sensors, command motors |
-//! | [`services`] | opening a robot's services with one set of QoS settings |
+//! | [`payload`] | the `#[repr(C)]` payload of every sensor and motor node, and the two frames that carry them |
+//! | `world_side` | [`RobotNodes`]: the robot's side — publish sensor frames, take command frames |
+//! | `robot_side` | [`ControllerNodes`]: the controller's side — read sensor frames, answer with command frames |
+//! | [`services`] | opening a robot's frame and event services with one set of QoS settings |
 //! | [`wake`] | waking a control loop from another thread (ports are not `Send`) |
 //! | [`clock`] | the world's clock and its breakpoints |
 //! | [`config`] | a run's iceoryx2 configuration (its prefix), and cleaning up after one |
@@ -34,7 +36,7 @@ mod world_side;
 
 pub use error::PortError;
 pub use robot_side::ControllerNodes;
-pub use world_side::{Received, RobotNodes};
+pub use world_side::RobotNodes;
 
 /// Re-exported so users of the ports need not depend on iceoryx2 directly.
 pub use iceoryx2;

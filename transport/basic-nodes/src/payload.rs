@@ -1,6 +1,9 @@
 //! The basic nodes' payloads: the contract between a robot (simulated or real) and
-//! its controller. Every type is `#[repr(C)]`, `ZeroCopySend`, carries an explicit
-//! `type_name` with a version, and is stamped with the tick and the simulated time.
+//! its controller. Every type is `#[repr(C)]`, `ZeroCopySend` and carries an explicit
+//! `type_name` with a version. Two of them travel: a robot's [`SensorFrame`] (every
+//! sensor node's reading of one tick, stamped once with the tick and the robot time)
+//! and its controller's [`CommandFrame`] (every motor command and the answer to that
+//! tick) — one sample and one notification each way per tick.
 //!
 //! Layout invariants: only fixed-size numbers and arrays; booleans are `u8` (0/1) so
 //! any reader can check them; no padding-sensitive comparisons are made on bytes.
@@ -20,22 +23,18 @@ pub struct Stamp {
 
 /// Jaw force sensor.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::JawForce/v1")]
+#[type_name("manyhands::JawForce/v2")]
 #[repr(C)]
 pub struct JawForce {
-    /// When.
-    pub stamp: Stamp,
     /// Squeezing force of the jaws, newtons.
     pub force_n: f32,
 }
 
 /// Jaw contact sensor.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::Contact/v1")]
+#[type_name("manyhands::Contact/v2")]
 #[repr(C)]
 pub struct Contact {
-    /// When.
-    pub stamp: Stamp,
     /// 1 when something other than the floor is between the jaws.
     pub touching: u8,
     /// 1 when the jaws hold an object (closed on it and squeezing).
@@ -44,33 +43,27 @@ pub struct Contact {
 
 /// Gripper opening sensor.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::Opening/v1")]
+#[type_name("manyhands::Opening/v2")]
 #[repr(C)]
 pub struct Opening {
-    /// When.
-    pub stamp: Stamp,
     /// Distance between the jaws, metres.
     pub opening_m: f32,
 }
 
 /// Lift height sensor.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::LiftHeight/v1")]
+#[type_name("manyhands::LiftHeight/v2")]
 #[repr(C)]
 pub struct LiftHeight {
-    /// When.
-    pub stamp: Stamp,
     /// Height of the carriage above its lowest position, metres.
     pub height_m: f32,
 }
 
 /// Pose and odometry of the base.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::Odometry/v1")]
+#[type_name("manyhands::Odometry/v2")]
 #[repr(C)]
 pub struct Odometry {
-    /// When.
-    pub stamp: Stamp,
     /// Position in the world, metres.
     pub x_m: f64,
     /// Position in the world, metres.
@@ -87,11 +80,9 @@ pub struct Odometry {
 
 /// Inertial measurement unit on the base.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::Imu/v1")]
+#[type_name("manyhands::Imu/v2")]
 #[repr(C)]
 pub struct Imu {
-    /// When.
-    pub stamp: Stamp,
     /// Linear acceleration in the base frame, gravity removed, m/s².
     pub accel_mps2: [f32; 3],
     /// Angular rate in the base frame, rad/s.
@@ -100,11 +91,9 @@ pub struct Imu {
 
 /// Forward distance ray, from the tool.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::Range/v1")]
+#[type_name("manyhands::Range/v2")]
 #[repr(C)]
 pub struct Range {
-    /// When.
-    pub stamp: Stamp,
     /// Distance to the first thing ahead, metres; `max_m` when nothing is in range.
     pub distance_m: f32,
     /// The ray's range, metres.
@@ -114,11 +103,9 @@ pub struct Range {
 /// Load on the tool: the force the held object (or an obstacle) exerts on the
 /// gripper carriage, in the base frame.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::Load/v1")]
+#[type_name("manyhands::Load/v2")]
 #[repr(C)]
 pub struct Load {
-    /// When.
-    pub stamp: Stamp,
     /// Force along the base's forward axis, newtons (positive pulls the tool forward).
     pub forward_n: f32,
     /// Force along the lift axis carried by the lift motor, newtons (positive: load hangs).
@@ -149,11 +136,9 @@ pub const GATE_TICK: u64 = u64::MAX;
 
 /// Hardware status of the robot.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::Status/v1")]
+#[type_name("manyhands::Status/v2")]
 #[repr(C)]
 pub struct Status {
-    /// When.
-    pub stamp: Stamp,
     /// 1 when the motors hold (base stopped, lift and gripper kept).
     pub motors_held: u8,
     /// Why, one of [`hold_reason`].
@@ -164,11 +149,9 @@ pub struct Status {
 
 /// Base velocity command.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::BaseCommand/v1")]
+#[type_name("manyhands::BaseCommand/v2")]
 #[repr(C)]
 pub struct BaseCommand {
-    /// The tick this answers.
-    pub stamp: Stamp,
     /// Forward speed, m/s.
     pub v_mps: f32,
     /// Yaw rate, rad/s.
@@ -187,11 +170,9 @@ pub mod lift_mode {
 
 /// Lift command.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::LiftCommand/v1")]
+#[type_name("manyhands::LiftCommand/v2")]
 #[repr(C)]
 pub struct LiftCommand {
-    /// The tick this answers.
-    pub stamp: Stamp,
     /// One of [`lift_mode`].
     pub mode: u8,
     /// Speed (m/s) or height (m), by mode.
@@ -210,11 +191,9 @@ pub mod gripper_mode {
 
 /// Gripper command.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::GripperCommand/v1")]
+#[type_name("manyhands::GripperCommand/v2")]
 #[repr(C)]
 pub struct GripperCommand {
-    /// The tick this answers.
-    pub stamp: Stamp,
     /// One of [`gripper_mode`].
     pub mode: u8,
     /// Opening (m) or force (N), by mode.
@@ -237,9 +216,10 @@ pub mod answer_flags {
     pub const MASTER_LOST: u32 = 16;
 }
 
-/// A controller's answer to one tick: its commands for the tick are out.
+/// A controller's answer to one tick: what it knows when its commands for the tick
+/// are out.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("manyhands::Answer/v1")]
+#[type_name("manyhands::Answer/v2")]
 #[repr(C)]
 pub struct Answer {
     /// The tick answered.
@@ -252,9 +232,14 @@ pub struct Answer {
     pub pid: u32,
 }
 
-/// Everything a robot's sensors report for one tick.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+/// Everything a robot's sensors report for one tick: one sample on the robot's
+/// sensor service per tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::SensorFrame/v1")]
+#[repr(C)]
 pub struct SensorFrame {
+    /// The tick and its robot time: when every part was read.
+    pub stamp: Stamp,
     /// Jaw force.
     pub jaw_force: JawForce,
     /// Contact.
@@ -275,35 +260,44 @@ pub struct SensorFrame {
     pub status: Status,
 }
 
-impl SensorFrame {
-    /// The tick of the frame (every part carries the same stamp).
-    pub fn stamp(&self) -> Stamp {
-        self.status.stamp
-    }
-
-    /// Stamps every part.
-    pub fn set_stamp(&mut self, s: Stamp) {
-        self.jaw_force.stamp = s;
-        self.contact.stamp = s;
-        self.opening.stamp = s;
-        self.lift.stamp = s;
-        self.odometry.stamp = s;
-        self.imu.stamp = s;
-        self.range.stamp = s;
-        self.load.stamp = s;
-        self.status.stamp = s;
-    }
-}
-
-/// Everything a controller commands for one tick.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct CommandFrame {
+/// Every motor command of one tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::Commands/v1")]
+#[repr(C)]
+pub struct Commands {
     /// Base.
     pub base: BaseCommand,
     /// Lift.
     pub lift: LiftCommand,
     /// Gripper.
     pub gripper: GripperCommand,
+}
+
+/// A controller's answer to a tick with its motor commands: one sample on the
+/// robot's command service per answer.
+///
+/// An answer re-sent for the same tick (a newer decision seen) carries the tick's
+/// commands again, so the newest sample is always the whole answer; one for another
+/// tick without commands of its own (the start gate's) has `has_commands` 0, and
+/// its `commands` drive nothing.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("manyhands::CommandFrame/v1")]
+#[repr(C)]
+pub struct CommandFrame {
+    /// The answer: the tick answered, the latest decision seen, the flags.
+    pub answer: Answer,
+    /// The motor commands for `answer.stamp.tick`.
+    pub commands: Commands,
+    /// 1 when `commands` are the commands for the tick answered, 0 when there are
+    /// none (an answer to the start gate).
+    pub has_commands: u8,
+}
+
+impl CommandFrame {
+    /// The commands for the tick answered, when the frame carries them.
+    pub fn commands(&self) -> Option<&Commands> {
+        (self.has_commands == 1).then_some(&self.commands)
+    }
 }
 
 /// How many breakpoints the world keeps pending at most.

@@ -1,6 +1,8 @@
 //! The controller's side of the basic nodes: what a robot agent opens to read its
-//! robot's sensors and command its motors. An agent cannot tell a simulated robot
-//! from a real one with the same services.
+//! robot's sensor frames and answer them with its command frames. An agent cannot
+//! tell a simulated robot from a real one with the same services.
+
+use std::cell::Cell;
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -8,31 +10,24 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
-use manyhands_shared::keys::BasicNode;
+use manyhands_shared::keys::RobotFrame;
 
 use crate::error::{PortError, io_err};
-use crate::payload::*;
+use crate::payload::{Answer, CommandFrame, Commands, SensorFrame};
 use crate::services::{Event, event, latest, publisher, pubsub, send, subscriber};
 
 /// One robot's basic nodes, controller side.
 pub struct ControllerNodes {
     robot: String,
-    jaw_force: Subscriber<ipc::Service, JawForce, ()>,
-    contact: Subscriber<ipc::Service, Contact, ()>,
-    opening: Subscriber<ipc::Service, Opening, ()>,
-    lift_height: Subscriber<ipc::Service, LiftHeight, ()>,
-    odometry: Subscriber<ipc::Service, Odometry, ()>,
-    imu: Subscriber<ipc::Service, Imu, ()>,
-    range: Subscriber<ipc::Service, Range, ()>,
-    load: Subscriber<ipc::Service, Load, ()>,
-    status: Subscriber<ipc::Service, Status, ()>,
-    base: Publisher<ipc::Service, BaseCommand, ()>,
-    lift: Publisher<ipc::Service, LiftCommand, ()>,
-    gripper: Publisher<ipc::Service, GripperCommand, ()>,
-    answer: Publisher<ipc::Service, Answer, ()>,
+    sensors: Subscriber<ipc::Service, SensorFrame, ()>,
+    commands: Publisher<ipc::Service, CommandFrame, ()>,
     ticked: Listener<ipc::Service>,
     answered: Notifier<ipc::Service>,
-    frame: std::cell::Cell<SensorFrame>,
+    /// The newest sensor frame read.
+    frame: Cell<SensorFrame>,
+    /// The last commands sent and the tick they answer: an answer re-sent for that
+    /// tick carries them again.
+    sent: Cell<Option<(u64, Commands)>>,
 }
 
 impl std::fmt::Debug for ControllerNodes {
@@ -46,38 +41,24 @@ impl std::fmt::Debug for ControllerNodes {
 impl ControllerNodes {
     /// Opens robot `robot`'s nodes on `node`.
     pub fn open(node: &Node<ipc::Service>, robot: &str) -> Result<ControllerNodes, PortError> {
-        macro_rules! pubr {
-            ($t:ty, $n:expr) => {{
-                let f = pubsub::<$t>(node, robot, $n)?;
-                publisher(&f, &format!("{robot} {:?}", $n))?
-            }};
-        }
-        macro_rules! subr {
-            ($t:ty, $n:expr) => {{
-                let f = pubsub::<$t>(node, robot, $n)?;
-                subscriber(&f, &format!("{robot} {:?}", $n))?
-            }};
-        }
+        let sensors = subscriber(
+            &pubsub::<SensorFrame>(node, robot, RobotFrame::Sensors)?,
+            &format!("{robot} sensors"),
+        )?;
+        let commands = publisher(
+            &pubsub::<CommandFrame>(node, robot, RobotFrame::Commands)?,
+            &format!("{robot} commands"),
+        )?;
         let (_, ticked) = event(node, robot, Event::Tick, false, true)?;
         let (answered, _) = event(node, robot, Event::Answer, true, false)?;
         Ok(ControllerNodes {
             robot: robot.to_string(),
-            jaw_force: subr!(JawForce, BasicNode::JawForce),
-            contact: subr!(Contact, BasicNode::Contact),
-            opening: subr!(Opening, BasicNode::Opening),
-            lift_height: subr!(LiftHeight, BasicNode::LiftHeight),
-            odometry: subr!(Odometry, BasicNode::Odometry),
-            imu: subr!(Imu, BasicNode::Imu),
-            range: subr!(Range, BasicNode::Range),
-            load: subr!(Load, BasicNode::Load),
-            status: subr!(Status, BasicNode::Status),
-            base: pubr!(BaseCommand, BasicNode::BaseMotor),
-            lift: pubr!(LiftCommand, BasicNode::LiftMotor),
-            gripper: pubr!(GripperCommand, BasicNode::GripperMotor),
-            answer: pubr!(Answer, BasicNode::Answer),
+            sensors,
+            commands,
             ticked: ticked.expect("asked for a listener"),
             answered: answered.expect("asked for a notifier"),
-            frame: std::cell::Cell::new(SensorFrame::default()),
+            frame: Cell::new(SensorFrame::default()),
+            sent: Cell::new(None),
         })
     }
 
@@ -91,42 +72,46 @@ impl ControllerNodes {
         &self.ticked
     }
 
-    /// Reads the newest sample of every sensor into the frame and returns it. Parts
-    /// that sent nothing new keep their previous value; compare stamps to know.
+    /// The newest sensor frame: the one that arrived last, or, when none arrived
+    /// since the last read, the previous one again (compare stamps to know).
     pub fn read(&self) -> Result<SensorFrame, PortError> {
-        let mut frame = self.frame.get();
-        macro_rules! upd {
-            ($field:ident, $sub:ident) => {
-                if let Some(v) = latest(&self.$sub)? {
-                    frame.$field = v;
-                }
-            };
+        if let Some(f) = latest(&self.sensors)? {
+            self.frame.set(f);
         }
-        upd!(jaw_force, jaw_force);
-        upd!(contact, contact);
-        upd!(opening, opening);
-        upd!(lift, lift_height);
-        upd!(odometry, odometry);
-        upd!(imu, imu);
-        upd!(range, range);
-        upd!(load, load);
-        upd!(status, status);
-        self.frame.set(frame);
-        Ok(frame)
+        Ok(self.frame.get())
     }
 
-    /// Publishes the commands and the answer of a tick, then notifies the world.
-    pub fn send(&self, c: &CommandFrame, answer: Answer) -> Result<(), PortError> {
-        send(&self.base, c.base, "base")?;
-        send(&self.lift, c.lift, "lift")?;
-        send(&self.gripper, c.gripper, "gripper")?;
-        self.answer_only(answer)
+    /// Publishes the commands and the answer of a tick in one frame, then notifies
+    /// the world: one sample and one wake-up.
+    pub fn send(&self, c: &Commands, answer: Answer) -> Result<(), PortError> {
+        self.sent.set(Some((answer.stamp.tick, *c)));
+        self.publish(CommandFrame {
+            answer,
+            commands: *c,
+            has_commands: 1,
+        })
     }
 
-    /// Publishes an updated answer for a tick already answered (a newer decision
-    /// seen), then notifies the world.
+    /// Publishes an updated answer (a newer decision seen, the start gate's flags),
+    /// then notifies the world. For the tick last answered with commands the frame
+    /// carries those commands again; for any other, none.
     pub fn answer_only(&self, answer: Answer) -> Result<(), PortError> {
-        send(&self.answer, answer, "answer")?;
+        let frame = match self.sent.get() {
+            Some((tick, commands)) if tick == answer.stamp.tick => CommandFrame {
+                answer,
+                commands,
+                has_commands: 1,
+            },
+            _ => CommandFrame {
+                answer,
+                ..CommandFrame::default()
+            },
+        };
+        self.publish(frame)
+    }
+
+    fn publish(&self, frame: CommandFrame) -> Result<(), PortError> {
+        send(&self.commands, frame, "commands")?;
         self.answered
             .notify()
             .map(|_| ())

@@ -7,7 +7,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
-use manyhands_shared::keys::{BasicNode, answer_event, basic_node_service, tick_event, wake_event};
+use manyhands_shared::keys::{RobotFrame, answer_event, robot_frame_service, tick_event, wake_event};
 
 use crate::error::{PortError, io_err, open_err};
 
@@ -26,9 +26,9 @@ pub struct Qos {
     pub history: usize,
 }
 
-/// A robot's basic nodes: publishers are the world, or a controller and its
-/// restarted successor while the dead one's port still awaits cleanup; subscribers
-/// the controller, its successor, and an observer; each reads the latest sample.
+/// A robot's frames: publishers are the world, or a controller and its restarted
+/// successor while the dead one's port still awaits cleanup; subscribers the
+/// controller, its successor, and an observer; each reads the latest sample.
 pub const ROBOT_QOS: Qos = Qos {
     publishers: 4,
     subscribers: 6,
@@ -40,16 +40,16 @@ pub const ROBOT_QOS: Qos = Qos {
 /// Nodes per event service.
 const MAX_NODES: usize = 12;
 
-/// Opens (or creates) the pub/sub service of `robot`'s `node`.
+/// Opens (or creates) the pub/sub service of `robot`'s frame `which`.
 pub fn pubsub<T>(
     node: &Node<ipc::Service>,
     robot: &str,
-    which: BasicNode,
+    which: RobotFrame,
 ) -> Result<PubSubFactory<ipc::Service, T, ()>, PortError>
 where
     T: std::fmt::Debug + ZeroCopySend + Copy + 'static,
 {
-    pubsub_named(node, &basic_node_service(robot, which), ROBOT_QOS)
+    pubsub_named(node, &robot_frame_service(robot, which), ROBOT_QOS)
 }
 
 /// Opens (or creates) the pub/sub service `name` with sizes `q`.
@@ -89,7 +89,7 @@ where
         .map_err(|e| open_err(format!("publisher {what}"), e))
 }
 
-/// A subscriber on a robot's basic node, asking for the latest sample already
+/// A subscriber on a robot's frame, asking for the latest sample already
 /// published.
 pub fn subscriber<T>(
     f: &PubSubFactory<ipc::Service, T, ()>,
