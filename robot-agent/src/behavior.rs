@@ -13,8 +13,7 @@
 //! robot, as a flip's arc requires.
 
 use manyhands_basic_nodes::payload::{
-    BaseCommand, CommandFrame, GripperCommand, LiftCommand, SensorFrame, Stamp, gripper_mode,
-    lift_mode,
+    BaseCommand, Commands, GripperCommand, LiftCommand, SensorFrame, gripper_mode, lift_mode,
 };
 use manyhands_shared::program::{Action, Cmp, LiftTarget, RobotState, Sensor, StopEvent};
 use manyhands_shared::protocol::StepBaseline;
@@ -59,7 +58,7 @@ pub fn baseline_of(f: &SensorFrame) -> Baseline {
         distance_m: f.range.distance_m,
         load_n: f.load.forward_n,
         lift_load_n: f.load.vertical_n,
-        time_ns: f.stamp().time_ns,
+        time_ns: f.stamp.time_ns,
     }
 }
 
@@ -236,13 +235,13 @@ impl StateRun {
             StopEvent::ForceBelow { newtons } => f.jaw_force.force_n <= *newtons,
             StopEvent::Distance { metres } => f.range.distance_m <= *metres,
             StopEvent::Reached => self.reached(f, actions),
-            StopEvent::Timeout { ms } => f.stamp().time_ns.saturating_sub(base.time_ns) >= ns(*ms),
+            StopEvent::Timeout { ms } => f.stamp.time_ns.saturating_sub(base.time_ns) >= ns(*ms),
             StopEvent::Stalled {
                 sensor: s,
                 within,
                 ms,
             } => {
-                let (v, now) = (sensor(f, *s), f.stamp().time_ns);
+                let (v, now) = (sensor(f, *s), f.stamp.time_ns);
                 match self.still {
                     Some((v0, _)) if (v - v0).abs() > *within as f64 => {
                         self.still = Some((v, now));
@@ -263,55 +262,47 @@ impl StateRun {
     }
 
     /// The commands that keep everything where it is.
-    pub fn hold(stamp: Stamp) -> CommandFrame {
-        CommandFrame {
+    pub fn hold() -> Commands {
+        Commands {
             base: BaseCommand {
-                stamp,
                 v_mps: 0.0,
                 w_radps: 0.0,
             },
             lift: LiftCommand {
-                stamp,
                 mode: lift_mode::HOLD,
                 value: 0.0,
             },
             gripper: GripperCommand {
-                stamp,
                 mode: gripper_mode::HOLD,
                 value: 0.0,
             },
         }
     }
 
-    fn commands(&self, f: &SensorFrame, actions: &[Action]) -> CommandFrame {
-        let stamp = f.stamp();
-        let mut c = StateRun::hold(stamp);
+    fn commands(&self, f: &SensorFrame, actions: &[Action]) -> Commands {
+        let mut c = StateRun::hold();
         for a in actions {
             match a {
                 Action::OpenGripper { opening_m } => {
                     c.gripper = GripperCommand {
-                        stamp,
                         mode: gripper_mode::OPEN,
                         value: *opening_m,
                     }
                 }
                 Action::CloseGripper { force_n } => {
                     c.gripper = GripperCommand {
-                        stamp,
                         mode: gripper_mode::CLOSE,
                         value: *force_n,
                     }
                 }
                 Action::LiftTo { target } => {
                     c.lift = LiftCommand {
-                        stamp,
                         mode: lift_mode::POSITION,
                         value: self.lift_target(target),
                     };
                 }
                 Action::Lift { speed_mps, comply } => {
                     c.lift = LiftCommand {
-                        stamp,
                         mode: lift_mode::VELOCITY,
                         value: *speed_mps,
                     };
@@ -342,16 +333,16 @@ impl StateRun {
     }
 
     /// One tick: the commands to send and what happened.
-    pub fn tick(&mut self, f: &SensorFrame) -> (CommandFrame, Progress) {
-        let stamp = f.stamp();
+    pub fn tick(&mut self, f: &SensorFrame) -> (Commands, Progress) {
+        let stamp = f.stamp;
         if self.done || self.step >= self.state.steps.len() {
             self.done = true;
-            return (StateRun::hold(stamp), Progress::StateDone);
+            return (StateRun::hold(), Progress::StateDone);
         }
         if self.reclock {
             self.reclock = false;
             if let Some(b) = self.baseline.as_mut() {
-                b.time_ns = f.stamp().time_ns;
+                b.time_ns = f.stamp.time_ns;
             }
         }
         let base = *self.baseline.get_or_insert_with(|| baseline_of(f));
@@ -364,13 +355,13 @@ impl StateRun {
             self.still = None;
             if self.step >= self.state.steps.len() {
                 self.done = true;
-                return (StateRun::hold(stamp), Progress::StateDone);
+                return (StateRun::hold(), Progress::StateDone);
             }
-            return (StateRun::hold(stamp), Progress::StepDone(idx));
+            return (StateRun::hold(), Progress::StepDone(idx));
         }
         if stamp.time_ns.saturating_sub(base.time_ns) > ns(step.timeout_ms) {
             return (
-                StateRun::hold(stamp),
+                StateRun::hold(),
                 Progress::TimedOut {
                     step: self.step,
                     event: step.until.to_string(),
@@ -380,7 +371,7 @@ impl StateRun {
         let deadline_ms = self.state.deadline_ms;
         if deadline_ms > 0 && stamp.time_ns.saturating_sub(began) > ns(deadline_ms) {
             return (
-                StateRun::hold(stamp),
+                StateRun::hold(),
                 Progress::TimedOut {
                     step: self.step,
                     event: format!(
@@ -397,6 +388,7 @@ impl StateRun {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use manyhands_basic_nodes::payload::Stamp;
     use manyhands_shared::program::Step;
 
     /// A state of one step waiting for contact (which never comes here), the step
@@ -419,10 +411,10 @@ mod tests {
 
     fn frame_at(ms: u64) -> SensorFrame {
         let mut f = SensorFrame::default();
-        f.set_stamp(Stamp {
+        f.stamp = Stamp {
             tick: ms / 10,
             time_ns: ms * 1_000_000,
-        });
+        };
         f
     }
 

@@ -95,10 +95,10 @@ pub fn run(
             return Ok(e.clone());
         }
         let frame = nodes.read()?;
-        let tick = frame.stamp().tick;
+        let tick = frame.stamp.tick;
         if ticked && frame.status.hold_reason == hold_reason::STARTING {
             // The world's start gate: say whether we are ready, act on nothing.
-            nodes.answer_only(control.gate_answer(frame.stamp(), now))?;
+            nodes.answer_only(control.gate_answer(frame.stamp, now))?;
         } else if ticked && last_tick != Some(tick) {
             // A new tick: run the behaviors once for it.
             let (cmd, answer) = control.on_tick(&frame, now);

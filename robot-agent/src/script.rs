@@ -59,7 +59,7 @@ pub fn run(
             continue;
         }
         let frame = nodes.read()?;
-        let stamp = frame.stamp();
+        let stamp = frame.stamp;
         let answer = Answer {
             stamp,
             decision_seq: 0,
@@ -92,7 +92,7 @@ pub fn run(
                 }
                 cmd
             }
-            None => StateRun::hold(stamp),
+            None => StateRun::hold(),
         };
         nodes.send(&cmd, answer)?;
     }

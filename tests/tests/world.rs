@@ -15,7 +15,7 @@ use manyhands_basic_nodes::ControllerNodes;
 use manyhands_basic_nodes::clock::WorldClock;
 use manyhands_basic_nodes::config::node;
 use manyhands_basic_nodes::payload::{
-    Answer, BaseCommand, CommandFrame, GripperCommand, LiftCommand, answer_flags, gripper_mode,
+    Answer, BaseCommand, Commands, GripperCommand, LiftCommand, answer_flags, gripper_mode,
     hold_reason, lift_mode,
 };
 use manyhands_basic_nodes::services::drain;
@@ -350,7 +350,7 @@ fn nan_and_out_of_range_commands_are_clamped_and_counted() {
                 continue;
             }
             let f = c.read().expect("read");
-            let stamp = f.stamp();
+            let stamp = f.stamp;
             let answer = Answer {
                 stamp,
                 decision_seq: 0,
@@ -362,19 +362,16 @@ fn nan_and_out_of_range_commands_are_clamped_and_counted() {
                 continue;
             }
             last = Some(stamp.tick);
-            let bad = CommandFrame {
+            let bad = Commands {
                 base: BaseCommand {
-                    stamp,
                     v_mps: f32::NAN,
                     w_radps: 1e9,
                 },
                 lift: LiftCommand {
-                    stamp,
                     mode: lift_mode::POSITION,
                     value: f32::INFINITY,
                 },
                 gripper: GripperCommand {
-                    stamp,
                     mode: gripper_mode::CLOSE,
                     value: -5.0,
                 },

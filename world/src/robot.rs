@@ -450,7 +450,6 @@ impl Robot {
         f.opening.opening_m = self.jaws.opening_m;
         f.lift.height_m = lift.max(0.0) + n(0.0005);
         f.odometry = payload::Odometry {
-            stamp: payload::Stamp::default(),
             x_m: self.x_m as f64,
             y_m: self.y_m as f64,
             yaw_rad: self.yaw_rad as f64,
@@ -465,7 +464,6 @@ impl Robot {
         ];
         f.imu.gyro_radps = [n(0.002), n(0.002), self.w_radps + n(0.002)];
         f.range = payload::Range {
-            stamp: payload::Stamp::default(),
             distance_m: (distance + n(0.002)).max(0.0),
             max_m: RAY_MAX_M,
         };
@@ -476,12 +474,11 @@ impl Robot {
             0.0
         };
         f.status = payload::Status {
-            stamp: payload::Stamp::default(),
             motors_held: u8::from(self.hold != hold_reason::NONE),
             hold_reason: self.hold,
             rejected_commands: self.rejected,
         };
-        f.set_stamp(payload::Stamp { tick, time_ns });
+        f.stamp = payload::Stamp { tick, time_ns };
         f
     }
 

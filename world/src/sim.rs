@@ -5,7 +5,7 @@
 use rapier3d::prelude::*;
 use serde::Serialize;
 
-use manyhands_basic_nodes::payload::{CommandFrame, SensorFrame, hold_reason};
+use manyhands_basic_nodes::payload::{Commands, SensorFrame, hold_reason};
 use manyhands_shared::catalog::Catalog;
 
 use crate::grasp::{GripEvent, GripEventKind, grip_after_step, jaws_before_step};
@@ -59,7 +59,7 @@ pub struct World {
     pub records: Vec<TickRecord>,
     /// Sensor noise multiplier (0: exact sensors).
     pub noise_scale: f32,
-    last_commands: Vec<CommandFrame>,
+    last_commands: Vec<Commands>,
     table: Option<ColliderHandle>,
     digest: blake3::Hasher,
 }
@@ -168,7 +168,7 @@ impl World {
             success,
             records: Vec::new(),
             noise_scale,
-            last_commands: vec![CommandFrame::default(); n],
+            last_commands: vec![Commands::default(); n],
             table,
             digest: blake3::Hasher::new(),
         })
@@ -197,7 +197,7 @@ impl World {
 
     /// Gives robot `i` its commands for the coming step (`None`: nothing new).
     /// Returns how many values were refused or clamped.
-    pub fn command(&mut self, i: usize, c: &CommandFrame) -> u32 {
+    pub fn command(&mut self, i: usize, c: &Commands) -> u32 {
         let r = &mut self.robots[i];
         if r.hold != hold_reason::NONE {
             return 0;

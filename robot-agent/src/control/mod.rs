@@ -17,7 +17,7 @@ use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use manyhands_basic_nodes::payload::{Answer, CommandFrame, SensorFrame, Stamp, answer_flags};
+use manyhands_basic_nodes::payload::{Answer, Commands, SensorFrame, Stamp, answer_flags};
 use manyhands_shared::program::{FleetProgram, ProgramHash};
 use manyhands_shared::protocol::{RefusedCounts, Report, ReportKind};
 use manyhands_shared::runtime::Deadlines;
@@ -269,8 +269,8 @@ impl Control {
     }
 
     /// One tick of the robot at `now`: the commands and the answer for `frame`.
-    pub fn on_tick(&mut self, frame: &SensorFrame, now: Instant) -> (CommandFrame, Answer) {
-        let stamp = frame.stamp();
+    pub fn on_tick(&mut self, frame: &SensorFrame, now: Instant) -> (Commands, Answer) {
+        let stamp = frame.stamp;
         let dt_ns = stamp.time_ns.saturating_sub(self.last_stamp.time_ns);
         self.last_stamp = stamp;
         let holding = self.holding(now);
@@ -293,7 +293,7 @@ impl Control {
             tracing::info!(run = %self.hash.short(), robot = %self.who.robot, holding, %reason, tick = stamp.tick, "holding");
             self.report(ReportKind::Holding { holding, reason });
         }
-        let mut cmd = StateRun::hold(stamp);
+        let mut cmd = StateRun::hold();
         if !holding && let Some(a) = self.active.take() {
             cmd = self.run_active(a, frame);
         }
@@ -302,11 +302,11 @@ impl Control {
     }
 
     /// Runs the active state for one tick; returns the commands.
-    fn run_active(&mut self, mut a: Active, frame: &SensorFrame) -> CommandFrame {
-        let stamp = frame.stamp();
+    fn run_active(&mut self, mut a: Active, frame: &SensorFrame) -> Commands {
+        let stamp = frame.stamp;
         if a.start_at_ns.is_some_and(|t| stamp.time_ns < t) {
             self.active = Some(a);
-            return StateRun::hold(stamp);
+            return StateRun::hold();
         }
         let (robot, run) = (self.who.robot.clone(), self.hash.short());
         if !a.started {

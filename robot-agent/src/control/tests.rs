@@ -75,10 +75,10 @@ impl Rig {
     fn frame(&mut self) -> SensorFrame {
         self.tick += 1;
         let mut f = SensorFrame::default();
-        f.set_stamp(Stamp {
+        f.stamp = Stamp {
             tick: self.tick,
             time_ns: self.tick * TICK_NS,
-        });
+        };
         f
     }
     /// One tick at `ms`, with the master's beat just before it.

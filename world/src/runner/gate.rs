@@ -37,10 +37,10 @@ pub(super) fn open(
     }
     let mut frames = world.sense();
     for f in &mut frames {
-        f.set_stamp(Stamp {
+        f.stamp = Stamp {
             tick: GATE_TICK,
             time_ns: 0,
-        });
+        };
     }
     loop {
         world_clock.serve(world, clock_state::STARTING)?;

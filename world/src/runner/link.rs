@@ -8,9 +8,7 @@ use std::time::{Duration, Instant};
 use manyhands_basic_nodes::clock::ClockServer;
 use manyhands_basic_nodes::config::{census, node};
 use manyhands_basic_nodes::iceoryx2::prelude::*;
-use manyhands_basic_nodes::payload::{
-    BaseCommand, CommandFrame, GripperCommand, LiftCommand, SensorFrame, answer_flags, hold_reason,
-};
+use manyhands_basic_nodes::payload::{Commands, SensorFrame, answer_flags, hold_reason};
 use manyhands_basic_nodes::services::{attach, drain, waitset};
 use manyhands_basic_nodes::{PortError, RobotNodes};
 use manyhands_shared::clock::Clock;
@@ -83,14 +81,10 @@ pub(super) struct RobotLink {
     /// Ticks without an answer while attached.
     pub(super) missed: u64,
     /// The commands to apply at the coming step.
-    pending: Option<CommandFrame>,
-    /// The newest command of each motor: a controller publishes them one by one, and
-    /// a poll between two of them must not lose the first.
-    parts: (
-        Option<BaseCommand>,
-        Option<LiftCommand>,
-        Option<GripperCommand>,
-    ),
+    pending: Option<Commands>,
+    /// The newest commands it sent and the tick they are for (an answer without
+    /// commands, the start gate's, leaves them).
+    commands: Option<(u64, Commands)>,
     /// The last tick its commands drove the robot.
     last_good: u64,
     /// The intervals its robot's motors held.
@@ -109,7 +103,7 @@ impl RobotLink {
             flags: 0,
             missed: 0,
             pending: None,
-            parts: (None, None, None),
+            commands: None,
             last_good: 0,
             holds: vec![HoldSpan {
                 from_tick: 0,
@@ -139,6 +133,8 @@ impl RobotLink {
 /// The world's side of every robot's link, for one run.
 pub(super) struct Link<'p> {
     ports: &'p Ports,
+    /// Every robot's answer listener attached to the WaitSet, scene order.
+    guards: Vec<WaitSetGuard<'p, 'p, ipc::Service>>,
     /// Per robot, scene order.
     pub(super) robots: Vec<RobotLink>,
     run: String,
@@ -148,22 +144,24 @@ pub(super) struct Link<'p> {
 }
 
 impl<'p> Link<'p> {
-    /// The link over `ports` for run `run`, robots in `ids`' order.
+    /// The link over `ports` for run `run`, robots in `ids`' order: every robot's
+    /// answer listener attached to the WaitSet (detached when the link drops).
     pub(super) fn new(
         ports: &'p Ports,
         run: &str,
         ids: &[String],
         realtime: bool,
         clock: &'p dyn Clock,
-    ) -> Link<'p> {
-        Link {
+    ) -> Result<Link<'p>, PortError> {
+        Ok(Link {
             ports,
+            guards: ports.attach()?,
             robots: ids.iter().map(|id| RobotLink::new(id)).collect(),
             run: run.to_string(),
             realtime,
             clock,
             reap_at: clock.now(),
-        }
+        })
     }
 
     /// Publishes every robot's sensor frame and notifies its controller.
@@ -174,25 +172,38 @@ impl<'p> Link<'p> {
         Ok(())
     }
 
-    /// Waits for an answer's notification (or `d`).
+    /// Waits for an answer's notification (or `d`), and drains the listeners that
+    /// were notified — only those: each drain is a system call.
     pub(super) fn wait(&self, d: Duration) -> Result<(), PortError> {
+        let mut drained = Ok(());
         self.ports
             .waitset
-            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, d)
-            .map(|_| ())
+            .wait_and_process_once_with_timeout(
+                |id| {
+                    for (g, n) in self.guards.iter().zip(&self.ports.nodes) {
+                        if id.has_event_from(g)
+                            && let Err(e) = drain(n.answered())
+                        {
+                            drained = Err(e);
+                        }
+                    }
+                    CallbackProgression::Continue
+                },
+                d,
+            )
             .map_err(|e| PortError::Io {
                 what: "waitset".into(),
                 reason: format!("{e:?}"),
-            })
+            })?;
+        drained
     }
 
     /// Reads every robot's latest answer and commands for tick `tick`.
     pub(super) fn poll(&mut self, tick: u64) -> Result<(), PortError> {
         let realtime = self.realtime;
         for (l, n) in self.robots.iter_mut().zip(&self.ports.nodes) {
-            drain(n.answered())?;
-            let rx = n.receive()?;
-            if let Some(a) = rx.answer {
+            if let Some(f) = n.receive()? {
+                let a = f.answer;
                 if !l.attached || l.dead {
                     l.attached = true;
                     l.dead = false;
@@ -203,35 +214,23 @@ impl<'p> Link<'p> {
                     l.answered = Some(tick);
                     l.lagging = false;
                 }
+                if let Some(c) = f.commands() {
+                    l.commands = Some((a.stamp.tick, *c));
+                }
             }
             // Lockstep takes only the commands of this tick; real time takes the
             // newest, up to a few ticks old (a late answer still drives the robot).
             let fresh = |t: u64| {
                 if realtime {
-                    t + REALTIME_COMMAND_TICKS >= tick
+                    t.saturating_add(REALTIME_COMMAND_TICKS) >= tick
                 } else {
                     t == tick
                 }
             };
-            if let Some(b) = rx.base {
-                l.parts.0 = Some(b);
-            }
-            if let Some(li) = rx.lift {
-                l.parts.1 = Some(li);
-            }
-            if let Some(g) = rx.gripper {
-                l.parts.2 = Some(g);
-            }
-            if let (Some(b), Some(li), Some(g)) = l.parts
-                && fresh(b.stamp.tick)
-                && li.stamp.tick == b.stamp.tick
-                && g.stamp.tick == b.stamp.tick
+            if let Some((t, c)) = l.commands
+                && fresh(t)
             {
-                l.pending = Some(CommandFrame {
-                    base: b,
-                    lift: li,
-                    gripper: g,
-                });
+                l.pending = Some(c);
             }
         }
         Ok(())

@@ -114,9 +114,8 @@ pub fn run(
     let clock: &dyn Clock = cfg.wall.as_ref();
     let ids: Vec<String> = world.robots.iter().map(|r| r.id.clone()).collect();
     let ports = Ports::open(&cfg.run, &ids)?;
-    let guards = ports.attach()?;
     let realtime = matches!(cfg.mode, ClockMode::Realtime { .. });
-    let mut link = Link::new(&ports, &cfg.run, &ids, realtime, clock);
+    let mut link = Link::new(&ports, &cfg.run, &ids, realtime, clock)?;
     let mut world_clock = WorldClockPorts::new(ports.clock()?);
 
     gate::open(&mut link, world, &mut world_clock, cfg, stop)?;
@@ -160,7 +159,6 @@ pub fn run(
         stopped.into(),
         world_clock.report(),
     );
-    drop(guards);
     Ok(report)
 }
 

@@ -16,7 +16,7 @@ use manyhands_basic_nodes::services::{
 };
 use manyhands_fleet_bus::zenoh::Wait;
 use manyhands_fleet_bus::{Role, Security, open};
-use manyhands_shared::keys::BasicNode;
+use manyhands_shared::keys::RobotFrame;
 
 /// The zenoh keys of the raw ping-pong.
 pub const PING_KEY: &str = "manyhands-bench/ping";
@@ -82,8 +82,8 @@ pub fn iox_side(run: &str, pinger: bool) -> Result<IoxSide> {
     } else {
         (IOX_PONG, IOX_PING)
     };
-    let tx = publisher(&pubsub::<u64>(&node, out, BasicNode::Range)?, out)?;
-    let rx = subscriber(&pubsub::<u64>(&node, inn, BasicNode::Range)?, inn)?;
+    let tx = publisher(&pubsub::<u64>(&node, out, RobotFrame::Sensors)?, out)?;
+    let rx = subscriber(&pubsub::<u64>(&node, inn, RobotFrame::Sensors)?, inn)?;
     let (n, _) = event(&node, out, Event::Tick, true, false)?;
     let (_, l) = event(&node, inn, Event::Tick, false, true)?;
     Ok(IoxSide {

@@ -294,10 +294,10 @@ fn run(
         }
         let now = Instant::now();
         tick += 1;
-        frame.set_stamp(Stamp {
+        frame.stamp = Stamp {
             tick,
             time_ns: ns(started.elapsed()),
-        });
+        };
         for r in robots.iter_mut() {
             let _ = r.control.on_tick(&frame, now);
         }
