@@ -51,10 +51,10 @@ pub fn run(
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| open_err("waitset", e))?;
-    let _g1 = waitset
+    let g_tick = waitset
         .attach_notification(nodes.ticked())
         .map_err(|e| open_err("attach tick", e))?;
-    let _g2 = waitset
+    let g_wake = waitset
         .attach_notification(&wake)
         .map_err(|e| open_err("attach wake", e))?;
     let mut last_tick: Option<u64> = None;
@@ -64,17 +64,32 @@ pub fn run(
         for r in control.take_reports() {
             bus.report(&r);
         }
+        // Only the listeners that were notified are drained: each drain is a
+        // system call, and most wake-ups are a tick alone.
+        let (mut ticked, mut drained) = (false, Ok(0));
         waitset
             .wait_and_process_once_with_timeout(
-                |_| CallbackProgression::Continue,
+                |id| {
+                    if id.has_event_from(&g_tick) {
+                        drained = drain(nodes.ticked()).map(|n| {
+                            ticked = n > 0;
+                            n
+                        });
+                    }
+                    if id.has_event_from(&g_wake)
+                        && let Err(e) = drain(&wake)
+                    {
+                        drained = Err(e);
+                    }
+                    CallbackProgression::Continue
+                },
                 Duration::from_millis(100),
             )
             .map_err(|e| PortError::Io {
                 what: "waitset".into(),
                 reason: format!("{e:?}"),
             })?;
-        drain(&wake)?;
-        let ticked = drain(nodes.ticked())? > 0;
+        drained?;
         let now = clock.now();
         let mut decided = false;
         while let Ok(m) = inbox.try_recv() {

@@ -308,10 +308,10 @@ impl Control {
             self.active = Some(a);
             return StateRun::hold();
         }
-        let (robot, run) = (self.who.robot.clone(), self.hash.short());
+        // The names of the spans are made only when a span opens: not on every tick.
         if !a.started {
             a.started = true;
-            a.open_spans(&robot, &run, self.decision_seq);
+            a.open_spans(&self.who.robot, &self.hash.short(), self.decision_seq);
             if !a.catch_up {
                 let (slot, state) = (a.slot, a.state);
                 self.report(ReportKind::StateStarted {
@@ -325,7 +325,7 @@ impl Control {
         match progress {
             Progress::Running => self.active = Some(a),
             Progress::StepDone(i) => {
-                a.next_step(&robot, &run);
+                a.next_step(&self.who.robot, &self.hash.short());
                 let event = a.run.state().steps[i].until.to_string();
                 let (slot, state) = (a.slot, a.state);
                 self.active = Some(a);
@@ -338,7 +338,7 @@ impl Control {
                 });
             }
             Progress::StateDone if a.catch_up => {
-                tracing::info!(robot = %robot, state = a.state, "caught up a state");
+                tracing::info!(robot = %self.who.robot, state = a.state, "caught up a state");
                 self.next_catch_up();
                 self.caught_up_if_done();
             }
