@@ -410,12 +410,13 @@ mod tests {
     }
 
     fn frame_at(ms: u64) -> SensorFrame {
-        let mut f = SensorFrame::default();
-        f.stamp = Stamp {
-            tick: ms / 10,
-            time_ns: ms * 1_000_000,
-        };
-        f
+        SensorFrame {
+            stamp: Stamp {
+                tick: ms / 10,
+                time_ns: ms * 1_000_000,
+            },
+            ..SensorFrame::default()
+        }
     }
 
     /// Ticks every 10 ms from `from_ms` until something else than `Running`.

@@ -71,10 +71,7 @@ pub fn run(
             .wait_and_process_once_with_timeout(
                 |id| {
                     if id.has_event_from(&g_tick) {
-                        drained = drain(nodes.ticked()).map(|n| {
-                            ticked = n > 0;
-                            n
-                        });
+                        drained = drain(nodes.ticked()).inspect(|&n| ticked = n > 0);
                     }
                     if id.has_event_from(&g_wake)
                         && let Err(e) = drain(&wake)

@@ -74,12 +74,13 @@ impl Rig {
     }
     fn frame(&mut self) -> SensorFrame {
         self.tick += 1;
-        let mut f = SensorFrame::default();
-        f.stamp = Stamp {
-            tick: self.tick,
-            time_ns: self.tick * TICK_NS,
-        };
-        f
+        SensorFrame {
+            stamp: Stamp {
+                tick: self.tick,
+                time_ns: self.tick * TICK_NS,
+            },
+            ..SensorFrame::default()
+        }
     }
     /// One tick at `ms`, with the master's beat just before it.
     fn tick(&mut self, ms: u64) -> Vec<ReportKind> {

@@ -7,7 +7,9 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
-use manyhands_shared::keys::{RobotFrame, answer_event, robot_frame_service, tick_event, wake_event};
+use manyhands_shared::keys::{
+    RobotFrame, answer_event, robot_frame_service, tick_event, wake_event,
+};
 
 use crate::error::{PortError, io_err, open_err};
 

@@ -32,10 +32,12 @@ fn a_tick_is_one_frame_and_one_wake_up_each_way() {
         let agent = ControllerNodes::open(&agent_node, "lift-1").expect("controller side");
 
         // The start gate: answered with flags only.
-        let mut f = SensorFrame::default();
-        f.stamp = Stamp {
-            tick: GATE_TICK,
-            time_ns: 0,
+        let mut f = SensorFrame {
+            stamp: Stamp {
+                tick: GATE_TICK,
+                time_ns: 0,
+            },
+            ..SensorFrame::default()
         };
         world.publish(&f).expect("publish the gate");
         assert_eq!(drain(agent.ticked()).expect("drain"), 1, "one wake-up");
@@ -68,7 +70,10 @@ fn a_tick_is_one_frame_and_one_wake_up_each_way() {
             ..Commands::default()
         };
         agent
-            .send(&c, answer(7, 4, answer_flags::READY | answer_flags::AWAITING))
+            .send(
+                &c,
+                answer(7, 4, answer_flags::READY | answer_flags::AWAITING),
+            )
             .expect("send");
         assert_eq!(drain(world.answered()).expect("drain"), 1);
         let got = world.receive().expect("receive").expect("a frame");
