@@ -51,10 +51,10 @@ pub fn run(
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| open_err("waitset", e))?;
-    let _g1 = waitset
+    let g_tick = waitset
         .attach_notification(nodes.ticked())
         .map_err(|e| open_err("attach tick", e))?;
-    let _g2 = waitset
+    let g_wake = waitset
         .attach_notification(&wake)
         .map_err(|e| open_err("attach wake", e))?;
     let mut last_tick: Option<u64> = None;
@@ -64,17 +64,29 @@ pub fn run(
         for r in control.take_reports() {
             bus.report(&r);
         }
+        // Only the listeners that were notified are drained: each drain is a
+        // system call, and most wake-ups are a tick alone.
+        let (mut ticked, mut drained) = (false, Ok(0));
         waitset
             .wait_and_process_once_with_timeout(
-                |_| CallbackProgression::Continue,
+                |id| {
+                    if id.has_event_from(&g_tick) {
+                        drained = drain(nodes.ticked()).inspect(|&n| ticked = n > 0);
+                    }
+                    if id.has_event_from(&g_wake)
+                        && let Err(e) = drain(&wake)
+                    {
+                        drained = Err(e);
+                    }
+                    CallbackProgression::Continue
+                },
                 Duration::from_millis(100),
             )
             .map_err(|e| PortError::Io {
                 what: "waitset".into(),
                 reason: format!("{e:?}"),
             })?;
-        drain(&wake)?;
-        let ticked = drain(nodes.ticked())? > 0;
+        drained?;
         let now = clock.now();
         let mut decided = false;
         let mut beaten = false;
@@ -97,10 +109,10 @@ pub fn run(
             return Ok(e.clone());
         }
         let frame = nodes.read()?;
-        let tick = frame.stamp().tick;
+        let tick = frame.stamp.tick;
         if ticked && frame.status.hold_reason == hold_reason::STARTING {
             // The world's start gate: say whether we are ready, act on nothing.
-            nodes.answer_only(control.gate_answer(frame.stamp(), now))?;
+            nodes.answer_only(control.gate_answer(frame.stamp, now))?;
         } else if ticked && last_tick != Some(tick) {
             // A new tick: run the behaviors once for it.
             let (cmd, answer) = control.on_tick(&frame, now);
