@@ -225,8 +225,7 @@ fn spawn_reports(session: Session, report_key: String) -> std::io::Result<Sender
         .name("reports".into())
         .spawn(move || {
             while let Ok(bytes) = rx_out.recv() {
-                // Express, as every fleet message (`fleet_bus::publish`).
-                if let Err(e) = session.put(&report_key, bytes).express(true).wait() {
+                if let Err(e) = session.put(&report_key, bytes).wait() {
                     tracing::warn!(error = %e, "report not sent");
                 }
             }

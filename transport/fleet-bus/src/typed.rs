@@ -8,13 +8,10 @@ use zenoh::{Session, Wait};
 
 use crate::session::BusError;
 
-/// Publishes `msg` on `key`, express: the fleet's messages are few and small,
-/// and each one waits on the other side (zenoh's adaptive batching would hold a
-/// message sent right after another to batch it with the next).
+/// Publishes `msg` on `key`.
 pub fn publish<T: Message>(session: &Session, key: &str, msg: &T) -> Result<(), BusError> {
     session
         .put(key, encode(msg))
-        .express(true)
         .wait()
         .map_err(|e| BusError::Io {
             what: format!("publish on {key}"),
