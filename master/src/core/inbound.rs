@@ -218,7 +218,9 @@ impl Core {
         info.report_seq = r.seq;
         info.last_report = Some(at);
         self.effects.push(Effect::Journal(Event::Report(r.clone())));
-        tracing::info!(run = %self.settings.fleet, robot = %r.robot, seq = r.seq, tick = r.tick, kind = report_name(&r.kind), "report");
+        // Debug: the journal holds every report (`master journal`), and a line per
+        // report on the authorization path costs more than the rest of it.
+        tracing::debug!(run = %self.settings.fleet, robot = %r.robot, seq = r.seq, tick = r.tick, kind = report_name(&r.kind), "report");
         self.take_report(key, &r, at);
     }
 
