@@ -36,6 +36,10 @@ fn take(control: &mut Control, m: Inbound, now: std::time::Instant) {
     }
 }
 
+/// The longest the loop sleeps without a tick or a message: a master gone silent
+/// is noticed this late at most, even while the world sends no tick.
+const IDLE_WAKE: Duration = Duration::from_millis(50);
+
 /// Runs the loop until the master stops the run or `shared.stop` is set.
 pub fn run(
     node: &Node<ipc::Service>,
@@ -60,7 +64,15 @@ pub fn run(
     let mut last_tick: Option<u64> = None;
     loop {
         let now = clock.now();
+        let was_holding = control.holding_reported();
         control.on_time(now);
+        // A hold noticed on time goes to the world at once (its answer says the
+        // master is lost and awaits nothing), not with the next tick.
+        if control.holding_reported() != was_holding
+            && let Some(a) = control.reanswer(now)
+        {
+            nodes.answer_only(a)?;
+        }
         for r in control.take_reports() {
             bus.report(&r);
         }
@@ -80,7 +92,7 @@ pub fn run(
                     }
                     CallbackProgression::Continue
                 },
-                Duration::from_millis(100),
+                IDLE_WAKE,
             )
             .map_err(|e| PortError::Io {
                 what: "waitset".into(),

@@ -195,9 +195,34 @@ impl Control {
         std::mem::take(&mut self.outbox)
     }
 
+    /// Says the robot begins or stops holding (a `Holding` report, from the last
+    /// tick seen on).
+    fn note_holding(&mut self, holding: bool, now: Instant) {
+        self.reported_holding = holding;
+        let reason = match (holding, self.held, self.master_ok(now)) {
+            (false, _, _) => String::new(),
+            (true, true, _) => "master hold".to_string(),
+            (true, false, false) => "master lost".to_string(),
+            (true, false, true) => "not ready".to_string(),
+        };
+        let tick = self.last_stamp.tick;
+        tracing::info!(run = %self.hash.short(), robot = %self.who.robot, holding, %reason, tick, "holding");
+        self.report(ReportKind::Holding { holding, reason });
+    }
+
+    /// Whether the robot is holding, as last said.
+    pub fn holding_reported(&self) -> bool {
+        self.reported_holding
+    }
+
     /// Until the master has admitted it, the agent says `Joined` every
-    /// [`JOIN_REPEAT`]; call this on every turn of the loop.
+    /// [`JOIN_REPEAT`]; a master gone silent is noticed on time, not on the world's
+    /// next tick (which a slow or waiting world may not send for a while). Call
+    /// this on every turn of the loop.
     pub fn on_time(&mut self, now: Instant) {
+        if self.ready && !self.reported_holding && !self.master_ok(now) {
+            self.note_holding(true, now);
+        }
         if self.incarnation == 0
             && self
                 .last_joined
@@ -291,15 +316,7 @@ impl Control {
         }
         // Say when the robot begins or stops holding, once the run has started.
         if self.ready && holding != self.reported_holding {
-            self.reported_holding = holding;
-            let reason = match (holding, self.held, self.master_ok(now)) {
-                (false, _, _) => String::new(),
-                (true, true, _) => "master hold".to_string(),
-                (true, false, false) => "master lost".to_string(),
-                (true, false, true) => "not ready".to_string(),
-            };
-            tracing::info!(run = %self.hash.short(), robot = %self.who.robot, holding, %reason, tick = stamp.tick, "holding");
-            self.report(ReportKind::Holding { holding, reason });
+            self.note_holding(holding, now);
         }
         let mut cmd = StateRun::hold();
         if !holding && let Some(a) = self.active.take() {
