@@ -75,12 +75,13 @@ impl Supervisor {
     /// States that began, from the master's authorizations: faults in them start
     /// their clocks.
     pub(super) fn on_decisions(&mut self) {
+        let mut next = self.heard_early.take();
         let Some((_, rx)) = &self.decisions else {
             return;
         };
         let mut begun = Vec::new();
         let mut started = Vec::new();
-        while let Ok(h) = rx.try_recv() {
+        while let Some(h) = next.take().or_else(|| rx.try_recv().ok()) {
             match h {
                 Heard::Decision(d) => {
                     if let DecisionKind::Authorize(list) = &d.kind {
@@ -182,6 +183,21 @@ impl Supervisor {
         }
         self.record("signalled", json!({"process": name, "signal": sig, "pid": pid, "origin": origin, "in_state": f.in_state, "robot_time_s": robot_s}));
         Ok(())
+    }
+}
+
+impl super::Supervisor {
+    /// Waits up to `d` for the bus to say something the fault triggers follow (an
+    /// authorization, a state begun), so the loop acts on it at once: in lockstep
+    /// the world runs a second of robot time in a few milliseconds, and a fault
+    /// `after_s` into a state must not wait for the loop's next turn.
+    pub(super) fn wait_heard(&mut self, d: Duration) {
+        match &self.decisions {
+            Some((_, rx)) if self.heard_early.is_none() => {
+                self.heard_early = rx.recv_timeout(d).ok();
+            }
+            _ => std::thread::sleep(d),
+        }
     }
 }
 

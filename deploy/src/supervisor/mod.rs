@@ -112,6 +112,8 @@ pub struct Supervisor {
     started: Instant,
     control: Option<ControlSocket>,
     decisions: Option<(manyhands_fleet_bus::zenoh::Session, Receiver<Heard>)>,
+    /// What [`Supervisor::wait_heard`] woke on, for `on_decisions`.
+    heard_early: Option<Heard>,
     watch_tried: Option<Instant>,
     env: Vec<(String, String)>,
     /// What the processes left in shared memory (removed at shutdown).
@@ -195,6 +197,7 @@ impl Supervisor {
             started: Instant::now(),
             control: Some(control),
             decisions: None,
+            heard_early: None,
             watch_tried: None,
             env,
             leftovers: Vec::new(),
@@ -426,7 +429,7 @@ impl Supervisor {
             self.inject()?;
             self.serve_control();
             during(self)?;
-            std::thread::sleep(Duration::from_millis(5));
+            self.wait_heard(Duration::from_millis(5));
         }
     }
 
