@@ -352,12 +352,23 @@ def kill4_steps(a, page, shots):
     page.wait_for_selector("#run-log li[data-event='injected']")
     page.wait_for_selector("#run-log li[data-event='hold']", timeout=30000)
     shots(page, "held")
-    fault = page.locator("#run-log li[data-event='fault']").first.text_content()
+    # The kill is lift-2's fault. (A start-up liveliness flap, README "Known limits",
+    # may add a loss of another robot, held and resumed before the kill: the
+    # order is checked from the injection on.)
+    page.wait_for_selector("#run-log li[data-event='fault']:has-text('lift-2')", timeout=30000)
+    fault = page.locator("#run-log li[data-event='fault']:has-text('lift-2')").first.text_content()
     assert "lift-2" in fault, fault
-    page.wait_for_selector("#run-log li[data-event='resume']", timeout=60000)
+    page.wait_for_function(
+        """() => { const ev = [...document.querySelectorAll('#run-log li')].map(e => e.dataset.event);
+                   const i = ev.indexOf('injected'); const h = ev.indexOf('hold', i);
+                   return i >= 0 && h > i && ev.indexOf('resume', h) > h; }""",
+        timeout=60000,
+    )
     shots(page, "resumed")
     events = page.locator("#run-log li").evaluate_all("els => els.map(e => e.dataset.event)")
-    assert events.index("injected") < events.index("hold") < events.index("resume"), events
+    i = events.index("injected")
+    h = events.index("hold", i)
+    assert i < h < events.index("resume", h), events
     page.wait_for_selector("#run[data-state='ended']", timeout=RUN_WAIT_MS)
     page.wait_for_selector("#replay[data-state='ready']")
     shots(page, "ended")
