@@ -29,7 +29,7 @@ use crate::journal_thread::JournalThread;
 /// behind it are written: its successor must take them back from the agents. It
 /// lets zenoh deliver the authorization first (50 ms, its loop stopped, nothing
 /// more journalled): the case where every agent heard what the journal lost.
-pub const ABORT_AFTER_PUBLISH_ENV: &str = "MANYHANDS_FAULT_MASTER_KILL_AFTER_AUTHORIZATION";
+pub const KILL_AFTER_AUTHORIZATION_ENV: &str = "MANYHANDS_FAULT_MASTER_KILL_AFTER_AUTHORIZATION";
 
 /// How long journal records wait to be batched to disk, at most.
 const JOURNAL_BATCH: Duration = Duration::from_millis(5);
@@ -46,7 +46,7 @@ pub struct Master {
     /// the next sync (or the end of the effects): an authorization is published
     /// before them.
     pending: Vec<Event>,
-    /// [`ABORT_AFTER_PUBLISH_ENV`]: (epoch, authorizations left before the kill).
+    /// [`KILL_AFTER_AUTHORIZATION_ENV`]: (epoch, authorizations left before the kill).
     kill_after: Option<(u32, u64)>,
     rx: Receiver<In>,
     clock: Arc<dyn Clock>,
@@ -92,10 +92,12 @@ impl Master {
         let session = open(&cfg.role, &cfg.security)?;
         let (tx, rx) = channel();
         declare(&session, &keys, tx)?;
-        let kill_after = std::env::var(ABORT_AFTER_PUBLISH_ENV).ok().and_then(|v| {
-            let (e, n) = v.split_once(':')?;
-            Some((e.parse().ok()?, n.parse().ok()?))
-        });
+        let kill_after = std::env::var(KILL_AFTER_AUTHORIZATION_ENV)
+            .ok()
+            .and_then(|v| {
+                let (e, n) = v.split_once(':')?;
+                Some((e.parse().ok()?, n.parse().ok()?))
+            });
         let mut m = Master {
             session,
             keys,
@@ -169,7 +171,7 @@ impl Master {
         Ok(())
     }
 
-    /// [`ABORT_AFTER_PUBLISH_ENV`]'s fault.
+    /// [`KILL_AFTER_AUTHORIZATION_ENV`]'s fault.
     fn count_down_to_kill(&mut self, epoch: u32) {
         if let Some((e, n)) = &mut self.kill_after
             && *e == epoch

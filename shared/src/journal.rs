@@ -360,14 +360,6 @@ impl Writer {
         self.last_sync = Instant::now();
         Ok(())
     }
-
-    /// Syncs if the batch period has passed.
-    pub fn tick(&mut self) -> std::io::Result<()> {
-        if self.pending > 0 && self.last_sync.elapsed() >= self.batch {
-            self.sync()?;
-        }
-        Ok(())
-    }
 }
 
 impl Drop for Writer {
@@ -416,6 +408,15 @@ mod tests {
         drop(w);
         let r = read(&p).expect("parse");
         assert!(!r.torn && r.entries.len() == 5);
+        // A journal of the earlier format is refused, saying so.
+        let mut older = full.clone();
+        older[..OLDER_MAGIC.len()].copy_from_slice(OLDER_MAGIC);
+        match parse(&older, "old.mhj") {
+            Err(e @ JournalError::OlderFormat { .. }) => {
+                assert!(e.to_string().contains("format 1"), "{e}")
+            }
+            other => panic!("a format-1 journal is refused as such: {other:?}"),
+        }
         // A flipped bit in the middle is corruption: refused, the file untouched.
         let mut bad = std::fs::read(&p).expect("read");
         let mid = MAGIC.len() + 12;

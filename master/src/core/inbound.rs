@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use manyhands_shared::journal::Event;
 use manyhands_shared::protocol::{
-    Decision, DecisionKind, Heartbeat, Report, ReportKind, sealed_by,
+    Decision, DecisionKind, Heartbeat, Report, ReportKind, sealed_by, unjournalled,
 };
 
 use super::facts::Facts;
@@ -520,7 +520,7 @@ impl Core {
     /// earlier master would have. A decision that does not fit the net (its
     /// firings are not enabled) changes nothing.
     fn adopt(&mut self, key: &str, witness: &str, d: Decision, at: Instant) {
-        if self.known.contains(&d.seq) {
+        if !unjournalled(&self.journal_heads, &d) || self.adopted.contains(&d.seq) {
             return;
         }
         let DecisionKind::Authorize(list) = &d.kind else {
@@ -556,7 +556,7 @@ impl Core {
             tracing::warn!(run = %self.settings.fleet, seq = d.seq, args = %super::decide::decision_args(&d.kind), "a witnessed authorization that does not fit the net: left alone");
             return;
         }
-        self.known.insert(d.seq);
+        self.adopted.insert(d.seq);
         self.coord = c;
         let fired: Vec<u32> = self.coord.fired()[before..].to_vec();
         tracing::info!(run = %self.settings.fleet, seq = d.seq, epoch = d.epoch, args = %super::decide::decision_args(&d.kind), fired = fired.len(), "adopted a witnessed authorization");

@@ -145,9 +145,9 @@ pub struct Core {
     /// since a master that finds the run not started assembles it again and
     /// gathers no witnesses.
     run_on_disk: bool,
-    /// Decisions of earlier masters it knows: journalled, or adopted from a
-    /// witness.
-    known: std::collections::BTreeSet<u64>,
+    /// Decisions of earlier masters it adopted from a witness (those the journal
+    /// held are known from `journal_heads`).
+    adopted: std::collections::BTreeSet<u64>,
     effects: Vec<Effect>,
 }
 
@@ -183,7 +183,7 @@ impl Core {
             first_seq: 1,
             gather_until: None,
             run_on_disk: false,
-            known: std::collections::BTreeSet::new(),
+            adopted: std::collections::BTreeSet::new(),
             effects: Vec::new(),
             settings,
         };

@@ -123,7 +123,6 @@ impl Core {
                     Some((_, last)) => *last = (*last).max(d.seq),
                     None => self.journal_heads.push((d.epoch, d.seq)),
                 }
-                self.known.insert(d.seq);
                 r.masters = 1;
                 match &d.kind {
                     DecisionKind::Admit {

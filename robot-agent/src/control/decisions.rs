@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use manyhands_shared::protocol::{
-    Decision, DecisionKind, MasterBeat, ReportKind, StepBaseline, Witness, unjournalled,
+    Decision, DecisionKind, MasterBeat, ReportKind, StepBaseline, WITNESS_KEPT, Witness,
 };
 
 use super::Control;
@@ -17,9 +17,6 @@ use super::Control;
 const SEQ_SLACK: u64 = 1 << 21;
 /// How many master incarnations a decision may jump at once.
 const MAX_EPOCH_JUMP: u32 = 16;
-/// How many authorizations an agent keeps as witnesses: far more than a master
-/// publishes between two syncs of its journal.
-const KEPT: usize = 64;
 
 /// A resync's orders.
 struct Resync {
@@ -48,8 +45,8 @@ impl Control {
             self.last_master = Some(now);
             self.master_alive = true;
             self.beat_seq = self.beat_seq.max(b.seq);
-            if self.beat_master.as_ref().is_none_or(|(e, _)| b.epoch >= *e) {
-                self.beat_master = Some((b.epoch, b.journal.clone()));
+            if self.beat_master.as_ref().is_none_or(|m| b.epoch >= m.epoch) {
+                self.beat_master = Some(b.clone());
             }
         }
     }
@@ -58,16 +55,7 @@ impl Control {
     /// authorizations it took from earlier masters numbered past what that
     /// master's journal held (`None` before any beat).
     pub fn witness(&self) -> Option<Witness> {
-        let (epoch, journal) = self.beat_master.as_ref()?;
-        Some(Witness {
-            epoch: *epoch,
-            decisions: self
-                .kept
-                .iter()
-                .filter(|d| d.epoch < *epoch && unjournalled(journal, d))
-                .cloned()
-                .collect(),
-        })
+        Some(Witness::of(self.beat_master.as_ref()?, &self.kept))
     }
 
     /// Bytes on a decision key that are not a message (counted, never echoed).
@@ -112,7 +100,7 @@ impl Control {
             self.awaiting = None;
         }
         if matches!(d.kind, DecisionKind::Authorize(_)) {
-            if self.kept.len() == KEPT {
+            if self.kept.len() == WITNESS_KEPT {
                 self.kept.pop_front();
             }
             self.kept.push_back(d.clone());

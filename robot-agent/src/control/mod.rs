@@ -77,9 +77,9 @@ pub struct Control {
     epoch: u32,
     /// The latest decision number the master's beat announced.
     beat_seq: u64,
-    /// The newest master heard by its beat: its epoch, and the last decision its
-    /// journal held when it started.
-    beat_master: Option<(u32, Vec<(u32, u64)>)>,
+    /// The newest master's beat (its epoch, and what its journal held of the
+    /// masters before it).
+    beat_master: Option<manyhands_shared::protocol::MasterBeat>,
     /// The latest authorizations taken (any robot's: every agent hears them all),
     /// oldest first: the witnesses a restarted master may need.
     kept: VecDeque<manyhands_shared::protocol::Decision>,

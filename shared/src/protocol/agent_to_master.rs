@@ -162,3 +162,25 @@ pub struct Witness {
     /// The decisions, oldest first.
     pub decisions: Vec<super::Decision>,
 }
+
+/// How many authorizations an agent keeps as witnesses: far more than a master
+/// publishes between two syncs of its journal.
+pub const WITNESS_KEPT: usize = 64;
+
+impl Witness {
+    /// What an agent that kept `kept` (oldest first) witnesses to the master of
+    /// `beat`: the authorizations of earlier masters its journal lacks.
+    pub fn of<'a>(
+        beat: &super::MasterBeat,
+        kept: impl IntoIterator<Item = &'a super::Decision>,
+    ) -> Witness {
+        Witness {
+            epoch: beat.epoch,
+            decisions: kept
+                .into_iter()
+                .filter(|d| d.epoch < beat.epoch && super::unjournalled(&beat.journal, d))
+                .cloned()
+                .collect(),
+        }
+    }
+}

@@ -4,7 +4,7 @@ pub mod agent_to_master;
 pub mod codec;
 pub mod master_to_agent;
 
-pub use agent_to_master::{Heartbeat, RefusedCounts, Report, ReportKind, Witness};
+pub use agent_to_master::{Heartbeat, RefusedCounts, Report, ReportKind, WITNESS_KEPT, Witness};
 pub use codec::{Kind, Message, PROTOCOL_VERSION, WireError, decode, encode};
 pub use master_to_agent::{
     Authorization, Decision, DecisionKind, MasterBeat, Seal, StepBaseline, seal, sealed_by,

@@ -12,7 +12,7 @@ use std::collections::VecDeque;
 use manyhands_shared::program::ProgramHash;
 use manyhands_shared::protocol::{
     Decision, DecisionKind, Heartbeat, MasterBeat, RefusedCounts, Report, ReportKind, StepBaseline,
-    Witness, unjournalled,
+    WITNESS_KEPT, Witness,
 };
 
 /// How long every state of the test program takes, ms of working time.
@@ -65,8 +65,8 @@ pub struct Proc {
     decision_seq: u64,
     epoch: u32,
     beat_seq: u64,
-    /// The newest master's (epoch, journal_seq), from its beat.
-    beat_master: Option<(u32, Vec<(u32, u64)>)>,
+    /// The newest master's beat.
+    beat_master: Option<MasterBeat>,
     /// Authorizations taken, the witnesses (the agent keeps its last 64).
     kept: VecDeque<Decision>,
     last_master_ms: Option<u64>,
@@ -179,15 +179,10 @@ impl Proc {
             tick: self.now_ms,
             holding: self.holding(),
             refused: RefusedCounts::default(),
-            witness: self.beat_master.as_ref().map(|(epoch, journal)| Witness {
-                epoch: *epoch,
-                decisions: self
-                    .kept
-                    .iter()
-                    .filter(|d| d.epoch < *epoch && unjournalled(journal, d))
-                    .cloned()
-                    .collect(),
-            }),
+            witness: self
+                .beat_master
+                .as_ref()
+                .map(|b| Witness::of(b, &self.kept)),
         }
     }
 
@@ -205,8 +200,8 @@ impl Proc {
         if b.program == self.hash && self.plausible(b.epoch, b.seq) {
             self.last_master_ms = Some(self.now_ms);
             self.beat_seq = self.beat_seq.max(b.seq);
-            if self.beat_master.as_ref().is_none_or(|(e, _)| b.epoch >= *e) {
-                self.beat_master = Some((b.epoch, b.journal.clone()));
+            if self.beat_master.as_ref().is_none_or(|m| b.epoch >= m.epoch) {
+                self.beat_master = Some(b.clone());
             }
         }
     }
@@ -247,7 +242,7 @@ impl Proc {
         self.decision_seq = d.seq;
         self.epoch = self.epoch.max(d.epoch);
         if matches!(d.kind, DecisionKind::Authorize(_)) {
-            if self.kept.len() == 64 {
+            if self.kept.len() == WITNESS_KEPT {
                 self.kept.pop_front();
             }
             self.kept.push_back(d.clone());
