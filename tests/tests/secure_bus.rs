@@ -148,31 +148,17 @@ fn clients_without_the_fleets_certificates_cannot_connect_and_each_identity_reac
         "the fleet did its task: {:#}",
         result["closed_reason"]
     );
-    // Nothing forged made a fault: no heartbeat deadline missed, nothing reported,
-    // decided or stopped by a stranger. (A robot's own session withdrawing its
-    // liveliness token — a transport re-made at start-up, seen rarely on a loaded
-    // machine, see the README's "Known limits" — is not forgeable here: only that
-    // session's token counts, and the ACL lets no other identity declare it. It is
-    // recovered like any loss, and the task still succeeds above.)
-    for f in result["faults"].as_array().expect("faults") {
-        let f = f.as_str().expect("text");
-        assert!(
-            f.contains("its liveliness token went away")
-                || (!f.contains("lift-2") && !f.contains("reported") && !f.contains("forged")),
-            "no fault from a forged message: {f}"
-        );
-    }
-    // lift-2's token came up once — again only after its own session withdrew it
-    // (the start-up flap above, recorded as a loss): the forged one never counted.
-    let flapped = result["faults"]
-        .as_array()
-        .expect("faults")
-        .iter()
-        .filter_map(Value::as_str)
-        .any(|f| f.starts_with("lift-2 lost: its liveliness token went away"));
+    // Nothing forged made a fault: no heartbeat deadline missed, no robot lost,
+    // nothing reported, decided or stopped by a stranger.
+    assert_eq!(
+        result["faults"],
+        serde_json::json!([]),
+        "no fault from a forged message"
+    );
+    // lift-2's token came up once: the forged one never counted.
     let ups = robot_ups(&out.join("journal.mhj"), "lift-2");
-    assert!(
-        ups == 1 || (flapped && ups > 1),
+    assert_eq!(
+        ups, 1,
         "the forged token never reached the master: {ups} ups of lift-2's token"
     );
 }
@@ -405,5 +391,10 @@ fn a_forged_token_and_heartbeats_for_a_robot_do_not_hide_its_death() {
         result["program_completed"], true,
         "restarted, the fleet finished: {:#}",
         result["closed_reason"]
+    );
+    assert_eq!(
+        result["faults"],
+        serde_json::json!([lost]),
+        "the kill was the run's one fault"
     );
 }

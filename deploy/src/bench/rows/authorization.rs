@@ -71,9 +71,8 @@ pub fn measure(work: &Path, states: usize, pki: &BenchPki) -> Result<Measured> {
     for n in ROBOTS {
         for transport in [Transport::Tcp, Transport::Tls] {
             let program = light_fleet::program(n, states, 0);
-            // A fleet that measured nothing (its run aborted on a loss: see the
-            // README's known limits on a liveliness flap at start-up) is run once
-            // more rather than leave the case empty.
+            // A fleet that measured nothing (its run aborted on a loss) is run
+            // once more rather than leave the case empty.
             let mut rtt = Vec::new();
             for attempt in 0..2 {
                 let fleet = light_fleet::start(
