@@ -48,6 +48,14 @@ export class Lanes {
       this.playheads.set(hand, ph);
       this.markLine.set(hand, mark);
       track.addEventListener("pointerdown", (e) => this.onTrackDown(e, hand));
+      // On the track, not on each bar: the first click of a double-click selects,
+      // which draws the bars anew, so the second click may land on another element
+      // than the first (or its press and release on two), and the browser then sends
+      // the double-click to the track. The bar under the pointer is the one meant.
+      track.addEventListener("dblclick", (e) => {
+        const under = document.elementFromPoint(e.clientX, e.clientY)?.closest<HTMLElement>(".state");
+        if (under?.dataset.index !== undefined && track.contains(under)) this.onRename(Number(under.dataset.index));
+      });
     }
     clock.onView(() => this.render());
     clock.onTime(() => this.moveTime());
@@ -124,7 +132,6 @@ export class Lanes {
           e.stopPropagation();
           this.editor.selectIndex(i);
         });
-        bar.addEventListener("dblclick", () => this.onRename(i));
         bars.push(bar);
       });
       const ph = this.playheads.get(hand);
