@@ -18,7 +18,7 @@ use manyhands_fleet_bus::zenoh::qos::CongestionControl;
 use manyhands_fleet_bus::zenoh::sample::SampleKind;
 use manyhands_fleet_bus::zenoh::{Session, Wait};
 use manyhands_fleet_bus::{Role, Security, TlsFiles, open};
-use manyhands_tests::free_port;
+use manyhands_tests::{free_port, wait_for};
 
 /// How long each end floods the other.
 const FLOOD: Duration = Duration::from_secs(3);
@@ -130,19 +130,18 @@ fn a_tls_link_carries_traffic_both_ways_at_once_without_closing() {
 
     // Until each end hears the other on its key, nothing is counted: what was sent
     // before a declaration reached the far end may be dropped.
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while ups.load(Ordering::Relaxed) == 0
-        || hello_router.load(Ordering::Relaxed) == 0
-        || hello_client.load(Ordering::Relaxed) == 0
-    {
-        assert!(
-            Instant::now() < deadline,
-            "the two ends never heard each other"
-        );
-        client.put("tlslink/up", HELLO).wait().expect("put");
-        router.put("tlslink/down", HELLO).wait().expect("put");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for(
+        Duration::from_secs(30),
+        "the two ends to hear each other",
+        || {
+            client.put("tlslink/up", HELLO).wait().expect("put");
+            router.put("tlslink/down", HELLO).wait().expect("put");
+            (ups.load(Ordering::Relaxed) > 0
+                && hello_router.load(Ordering::Relaxed) > 0
+                && hello_client.load(Ordering::Relaxed) > 0)
+                .then_some(())
+        },
+    );
     let senders = [
         flood(client.clone(), "tlslink/up"),
         flood(router.clone(), "tlslink/down"),
