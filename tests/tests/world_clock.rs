@@ -158,7 +158,7 @@ fn a_breakpoint_pauses_the_paced_world_and_one_nobody_releases_times_out() {
     // Pacing counts from each release: the world did not race to make up the pauses.
     let achieved = r["timing"]["real_time_factor"].as_f64().expect("rtf");
     assert!(
-        achieved <= rtf * 1.02,
+        achieved <= rtf * 1.005,
         "no faster than the real-time factor after the pauses: {achieved}"
     );
     assert_eq!(

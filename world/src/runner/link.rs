@@ -198,6 +198,20 @@ impl<'p> Link<'p> {
         drained
     }
 
+    /// Waits until `due` by the wall clock (or a stop), draining notifications
+    /// meanwhile. A notification ends one wait of the WaitSet, not this one: an
+    /// answer's notification still pending after its barrier (the answer was read
+    /// before its notification came) would otherwise end a paced tick early.
+    pub(super) fn wait_until(&self, due: Instant, stop: &AtomicBool) -> Result<(), PortError> {
+        loop {
+            let now = self.clock.now();
+            if now >= due || stop.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            self.wait(due - now)?;
+        }
+    }
+
     /// Reads every robot's latest answer and commands for tick `tick`.
     pub(super) fn poll(&mut self, tick: u64) -> Result<(), PortError> {
         let realtime = self.realtime;

@@ -201,11 +201,8 @@ fn tick(
     }
     pacer.ticked(clock.now());
     if let (ClockMode::Paced { .. }, Some(due)) = (cfg.mode, pacer.due(tick)) {
-        let now = clock.now();
-        if now < due {
-            // Nothing to wait for but the clock; keep draining notifications.
-            link.wait(due - now)?;
-        }
+        // Nothing to wait for but the clock; keep draining notifications.
+        link.wait_until(due, stop)?;
     }
     let apply = clock.now();
     link.apply_commands(world, tick);
