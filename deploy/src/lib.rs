@@ -22,7 +22,7 @@
 //! - [`operator`]: an operator's zenoh session to a running master (`fleet status`);
 //! - [`inproc`]: a program against the world inside this process (`fleet sim`);
 //! - [`timeline`]: the merged trace, the picture and who waited for whom;
-//! - [`bench`]: the benchmark suite and its peers;
+//! - [`bench`](mod@bench): the benchmark suite and its peers;
 //! - [`progress`]: progress on a terminal (a bar or a spinner), plain lines elsewhere;
 //! - [`cli`]: the `fleet` command line, one file per command family.
 

@@ -2,7 +2,7 @@
 //!
 //! Two states of different hands are *performed together* when they start within
 //! [`TOGETHER_MS`] of each other and both hands grip during them (mean smoothed force
-//! of at least [`GRIP_N`](crate::classify::GRIP_N)) — task 4's pull-out. The allocator
+//! of at least [`GRIP_N`]) — task 4's pull-out. The allocator
 //! shares their force among the robots (the paper averages it), and the compiler
 //! starts them with one transition of the coordination net.
 

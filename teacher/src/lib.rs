@@ -13,7 +13,7 @@
 //! - [`compile`]: state machines, synchronisation, the verified and hashed program;
 //! - [`pipeline`]: all of the above in one place, for `teacher` and `fleet`;
 //! - [`studio`]: the teaching studio, a local HTTP server for the browser (the
-//!   crate's one server, behind its own module); [`bench`]: `teacher import`
+//!   crate's one server, behind its own module); [`bench`](mod@bench): `teacher import`
 //!   timed in a process of its own;
 //! - [`cli`]: the `teacher` command line.
 

@@ -5,7 +5,7 @@
 //! - stderr gets warnings and errors; `-v` adds info, `-vv` debug, `-vvv` trace,
 //!   `-q` leaves errors only ([`Verbosity`]). Without a flag, `MANYHANDS_LOG` or
 //!   `RUST_LOG` choose instead when set. zenoh's start-up chatter stays out
-//!   ([`ZENOH_QUIET`](crate::ZENOH_QUIET)) unless a filter names it.
+//!   ([`ZENOH_QUIET`]) unless a filter names it.
 //! - The log file ([`log_to`]: `fleet` calls it with the run directory's
 //!   `logs/fleet.log` once it has one) gets everything from info up, or what the
 //!   environment's filter says, whatever the flags; events before it is named are

@@ -8,7 +8,7 @@
 //!   (`tests/python/`), and [`assert_clean`] (nothing left in shared memory);
 //! - [`world`]: the world process with scripted controllers;
 //! - [`netns`]: two hosts as network namespaces;
-//! - [`unit`]: systemd unit files read as systemd reads them;
+//! - [`unit`](mod@unit): systemd unit files read as systemd reads them;
 //! - [`studio`]: the teaching studio and one browser, for the studio's tests;
 //! - [`faults`]: a fault run through `fleet up` and what every fault run must show.
 //!

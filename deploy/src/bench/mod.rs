@@ -94,7 +94,7 @@ pub struct BenchArgs {
     /// A smoke run: fewer samples, a smaller import (about two minutes).
     #[arg(long)]
     pub quick: bool,
-    /// Where to write bench.json and bench.md (default: bench/<unix time>).
+    /// Where to write bench.json and bench.md (default: bench/UNIX-TIME).
     #[arg(long)]
     pub out: Option<PathBuf>,
 }

@@ -14,7 +14,7 @@ use crate::export::{Options, export_systemd, systemd::target_name};
 pub enum ExportCommand {
     /// One systemd unit per process per host of the manifest (the master, the
     /// world, each robot's agent), with the program, the access control and the
-    /// certificates they load as credentials; DIR/<host>/ goes onto that host's /.
+    /// certificates they load as credentials; DIR/HOST/ goes onto that host's /.
     Systemd(SystemdArgs),
 }
 
@@ -26,7 +26,7 @@ pub struct SystemdArgs {
     /// The directory to write (new or empty).
     #[arg(long)]
     out: PathBuf,
-    /// The fleet's name: units manyhands-<fleet>-*.service, zenoh keys, iceoryx2
+    /// The fleet's name: units manyhands-FLEET-*.service, zenoh keys, iceoryx2
     /// prefix (default: the manifest's file name without .toml).
     #[arg(long)]
     fleet: Option<String>,

@@ -29,7 +29,7 @@ pub struct RunArgs {
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,
-    /// The run directory (default: runs/<task>-<seed>, made unique).
+    /// The run directory (default: runs/TASK-SEED, made unique).
     #[arg(long)]
     out: Option<PathBuf>,
     /// The scene: task1 … task4 or a scene file (default: the paper task's, or the

@@ -23,7 +23,7 @@ use crate::supervisor::{Request, request};
 pub struct UpArgs {
     /// The manifest (deploy/manifests/task4.toml).
     manifest: PathBuf,
-    /// The run directory (default: runs/<manifest>-<seed>, made unique).
+    /// The run directory (default: runs/MANIFEST-SEED, made unique).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Print the result as JSON at the end.

@@ -18,7 +18,7 @@
 //!
 //! [`check`] (the teacher's `compile` and `inspect`) tries the exhaustive method within
 //! a memory budget and reduces beyond it, so small nets keep their full figures;
-//! [`super::verify`] (every decode: master, agents) always reduces, so its time and
+//! [`super::verify()`] (every decode: master, agents) always reduces, so its time and
 //! memory grow with the net's size, not with its interleavings. A deadlock is always
 //! explained from the least dead marking (in [`Marking`]'s order), so both methods
 //! name the same one.

@@ -192,7 +192,7 @@ impl<'a> Looks<'a> {
         var.max(0.0).sqrt() <= ACCEL_RMS_MAX_MPS2
     }
 
-    /// The glove looks still over ±[`LOOK_HALF`] samples around every sample.
+    /// The glove looks still over ±`LOOK_HALF` samples around every sample.
     pub fn around_each(&self) -> Vec<bool> {
         let n = self.samples.len();
         (0..n)

@@ -84,7 +84,7 @@ pub struct HandMotion {
 }
 
 /// White noise measured inside the anchors, m/s² per sample: from the scatter of
-/// the means of [`WHITE_BLOCK`]-sample blocks about their anchor's mean (an Allan
+/// the means of `WHITE_BLOCK`-sample blocks about their anchor's mean (an Allan
 /// variance at ≈ 0.3 s), scaled back to one sample. What drifts a double integral
 /// is the noise that survives averaging; a hand's tremor (6–12 Hz) averages out
 /// within a block and is not counted. Falls back to the scatter of single samples
