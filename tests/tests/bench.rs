@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use serde_json::Value;
+use serde_json::{Value, json};
 
 use manyhands_tests::{fleet, fleet_lock, processes_with, read_json};
 
@@ -123,10 +123,23 @@ fn transports_measured_against_their_own_baselines(r: &Value) {
     }
 }
 
-/// Each other row measured what it names: both fault signals, light fleets of
-/// every size, the net's verification, the glove import, the studio's views, the
-/// teacher's long demonstrations.
+/// Each other row measured what it names: the four paper tasks in lockstep, both
+/// fault signals, light fleets of every size, the net's verification, the glove
+/// import, the studio's views, the teacher's long demonstrations.
 fn rows_measured_what_they_name(rows: &Value) {
+    let tasks = rows["lockstep"]["tasks"]
+        .as_array()
+        .expect("lockstep tasks");
+    assert_eq!(tasks.len(), 4, "the four paper tasks: {tasks:#?}");
+    for t in tasks {
+        // A quick run runs each task once; its figure is that run's.
+        assert_eq!(
+            t["runs_real_time_factor"],
+            json!([t["real_time_factor"]]),
+            "{t}"
+        );
+        assert!(t["real_time_factor"].as_f64().unwrap_or(0.0) > 0.0, "{t}");
+    }
     for k in ["sigkill", "sigstop"] {
         assert_eq!(
             rows["fault_detection"][k]["n"], 5,

@@ -36,10 +36,10 @@ fn measure(out: &std::path::Path, sizes: &Sizes) -> Result<(Baselines, Rows)> {
     let tls_cost = rows::tls::Row::new(&zenoh, &zenoh_tls);
     progress.step("TLS cost");
     let iox_before = iox_ping_pong(sizes.pings)?;
-    let runs = paper_runs(&work)?;
-    let task1_tcp = paper_run(&work, "task1", true)?;
+    let runs = paper_runs(&work, sizes.paper_rounds)?;
+    let task1_tcp = paper_run(&work, "task1", true, 0)?;
     let iox = Baseline::faster(iox_before, iox_ping_pong(sizes.pings)?);
-    let control_tick = rows::control_tick::Row::new(&runs[0], &task1_tcp, &iox);
+    let control_tick = rows::control_tick::Row::new(&runs[0][0], &task1_tcp, &iox);
     progress.step("control tick");
     let lockstep = rows::lockstep::measure(&runs, sizes.physics_ticks)?;
     progress.step("lockstep simulation");
@@ -55,7 +55,7 @@ fn measure(out: &std::path::Path, sizes: &Sizes) -> Result<(Baselines, Rows)> {
     progress.step("glove import");
     let studio = rows::studio::measure(&work)?;
     progress.step("studio");
-    let resources = rows::resources::Row::new(&runs[3]);
+    let resources = rows::resources::Row::new(&runs[3][0]);
     progress.step("resources");
     progress.finish();
     let _ = std::fs::remove_dir_all(&work);

@@ -44,7 +44,10 @@
 //!   memory; TLS reaches it only through the decisions every agent must have
 //!   seen);
 //! - `lockstep`: `tasks[] {task, robots, ticks_per_s, real_time_factor,
-//!   physics_share, ipc_share, success}` (target ≥ 100× real time each) and
+//!   physics_share, ipc_share, success, runs_real_time_factor}` (each task run 3
+//!   times, 1 with `--quick`, round by round; the figures are those of the run of
+//!   median real-time factor, `runs_real_time_factor` every run's in order; target
+//!   ≥ 100× real time each, judged on the median) and
 //!   `physics_only[] {robots, ticks_per_s, real_time_factor}` (1, 3, 8, 32 robots
 //!   standing in task 1's scene, no agents);
 //! - `fault_detection`: SIGKILL / SIGSTOP of 1 of 3 light agents → every other
@@ -112,6 +115,8 @@ pub struct Sizes {
     pub scale: &'static [usize],
     /// Ticks per physics-only case.
     pub physics_ticks: u64,
+    /// Runs of each paper task (the lockstep row judges their median).
+    pub paper_rounds: usize,
     /// Pipelines per paper task.
     pub pipeline_reps: usize,
     /// Lengths of the long demonstrations, minutes.
@@ -128,6 +133,7 @@ impl Sizes {
         kills: 5,
         scale: &[8, 64, 256],
         physics_ticks: 300,
+        paper_rounds: 1,
         pipeline_reps: 3,
         long_minutes: &[1.0, 10.0, 60.0],
         import_mb: 100,
@@ -139,6 +145,7 @@ impl Sizes {
         kills: 50,
         scale: &[8, 64, 256],
         physics_ticks: 2000,
+        paper_rounds: 3,
         pipeline_reps: 10,
         long_minutes: &[1.0, 10.0, 60.0],
         import_mb: 1024,

@@ -1,6 +1,6 @@
 //! Real runs of the four paper tasks (`fleet run taskN`, lockstep, as processes,
-//! on the default mutual TLS; task 1 once more over plain TCP): the control tick,
-//! lockstep and resources rows read their `result.json`. Only the
+//! on the default mutual TLS, each several times; task 1 once more over plain
+//! TCP): the control tick, lockstep and resources rows read their `result.json`. Only the
 //! figures the rows use are read; a figure missing from a result is `None` in the
 //! row, never a made-up number.
 
@@ -78,22 +78,28 @@ impl PaperRun {
     }
 }
 
-/// The four paper tasks, each run once under `work` on the fleet's default bus
-/// (mutual TLS).
-pub fn paper_runs(work: &Path) -> Result<Vec<PaperRun>> {
-    ["task1", "task2", "task3", "task4"]
-        .into_iter()
-        .map(|t| paper_run(work, t, false))
-        .collect()
+/// The four paper tasks, each run `rounds` times under `work` on the fleet's
+/// default bus (mutual TLS), round by round, so a slow spell of the machine falls
+/// on every task rather than on one: per task, its runs in order.
+pub fn paper_runs(work: &Path, rounds: usize) -> Result<Vec<Vec<PaperRun>>> {
+    const TASKS: [&str; 4] = ["task1", "task2", "task3", "task4"];
+    let mut runs: Vec<Vec<PaperRun>> = TASKS.iter().map(|_| Vec::new()).collect();
+    for round in 0..rounds.max(1) {
+        for (t, task_runs) in TASKS.iter().zip(&mut runs) {
+            task_runs.push(paper_run(work, t, false, round)?);
+        }
+    }
+    Ok(runs)
 }
 
-/// Paper task `t` run once under `work`: over mutual TLS, or with `insecure`
-/// over plain TCP.
-pub fn paper_run(work: &Path, t: &str, insecure: bool) -> Result<PaperRun> {
-    let tag = if insecure {
-        format!("{t}tcp")
-    } else {
-        t.to_string()
+/// Paper task `t` run under `work` (its `round`-th run): over mutual TLS, or with
+/// `insecure` over plain TCP.
+pub fn paper_run(work: &Path, t: &str, insecure: bool, round: usize) -> Result<PaperRun> {
+    let tag = match (insecure, round) {
+        (false, 0) => t.to_string(),
+        (false, r) => format!("{t}r{r}"),
+        (true, 0) => format!("{t}tcp"),
+        (true, r) => format!("{t}tcpr{r}"),
     };
     let dir = work.join(format!("run-{tag}"));
     let port = free_port()?.to_string();
