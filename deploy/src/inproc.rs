@@ -185,7 +185,7 @@ impl Fleet {
             self.master.tick(now).map_err(anyhow::Error::msg)?;
             for e in self.master.take_effects() {
                 match e {
-                    Effect::Publish(d) => {
+                    Effect::Publish(d) | Effect::Resend(d) => {
                         said = true;
                         for a in &mut self.agents {
                             a.control.on_decision(d.clone(), now);

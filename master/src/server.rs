@@ -31,6 +31,12 @@ use crate::journal_thread::JournalThread;
 /// more journalled): the case where every agent heard what the journal lost.
 pub const KILL_AFTER_AUTHORIZATION_ENV: &str = "MANYHANDS_FAULT_MASTER_KILL_AFTER_AUTHORIZATION";
 
+/// A fault for tests: `EPOCH:N` makes the master of epoch `EPOCH` leave
+/// unpublished its `N`-th authorization (journalled as any other): a decision lost
+/// on its way to every agent, their sessions alive. Their heartbeats show it
+/// missing and the master sends it again (`core::resend`).
+pub const LOSE_AUTHORIZATION_ENV: &str = "MANYHANDS_FAULT_MASTER_LOSE_AUTHORIZATION";
+
 /// How long journal records wait to be batched to disk, at most.
 const JOURNAL_BATCH: Duration = Duration::from_millis(5);
 
@@ -48,6 +54,8 @@ pub struct Master {
     pending: Vec<Event>,
     /// [`KILL_AFTER_AUTHORIZATION_ENV`]: (epoch, authorizations left before the kill).
     kill_after: Option<(u32, u64)>,
+    /// [`LOSE_AUTHORIZATION_ENV`]: (epoch, authorizations left before the lost one).
+    lose_at: Option<(u32, u64)>,
     rx: Receiver<In>,
     clock: Arc<dyn Clock>,
     token: Option<LivelinessToken>,
@@ -92,12 +100,8 @@ impl Master {
         let session = open(&cfg.role, &cfg.security)?;
         let (tx, rx) = channel();
         declare(&session, &keys, tx)?;
-        let kill_after = std::env::var(KILL_AFTER_AUTHORIZATION_ENV)
-            .ok()
-            .and_then(|v| {
-                let (e, n) = v.split_once(':')?;
-                Some((e.parse().ok()?, n.parse().ok()?))
-            });
+        let kill_after = fault_at(KILL_AFTER_AUTHORIZATION_ENV);
+        let lose_at = fault_at(LOSE_AUTHORIZATION_ENV);
         let mut m = Master {
             session,
             keys,
@@ -106,6 +110,7 @@ impl Master {
             journal: JournalThread::start(journal, JOURNAL_BATCH)?,
             pending: Vec::new(),
             kill_after,
+            lose_at,
             rx,
             clock,
             token: None,
@@ -153,11 +158,15 @@ impl Master {
                     self.journal.sync_soon()?;
                 }
                 Effect::Publish(d) => {
-                    publish(&self.session, &self.keys.decision(), &d)?;
-                    if matches!(d.kind, DecisionKind::Authorize(_)) {
+                    let authorizes = matches!(d.kind, DecisionKind::Authorize(_));
+                    if !(authorizes && self.lost_by_fault(d.epoch)) {
+                        publish(&self.session, &self.keys.decision(), &d)?;
+                    }
+                    if authorizes {
                         self.count_down_to_kill(d.epoch);
                     }
                 }
+                Effect::Resend(d) => publish(&self.session, &self.keys.decision(), &d)?,
                 Effect::LogRefusals(line) => tracing::warn!(run = %self.cfg.fleet, "{line}"),
             }
         }
@@ -169,6 +178,25 @@ impl Master {
             self.journal.append(ev)?;
         }
         Ok(())
+    }
+
+    /// [`LOSE_AUTHORIZATION_ENV`]'s fault: whether this authorization of `epoch`
+    /// is the one to leave unpublished.
+    fn lost_by_fault(&mut self, epoch: u32) -> bool {
+        if let Some((e, n)) = &mut self.lose_at
+            && *e == epoch
+            && *n > 0
+        {
+            *n -= 1;
+            if *n == 0 {
+                tracing::warn!(
+                    epoch,
+                    "fault: an authorization lost on its way (journalled, not published)"
+                );
+                return true;
+            }
+        }
+        false
     }
 
     /// [`KILL_AFTER_AUTHORIZATION_ENV`]'s fault.
@@ -263,4 +291,11 @@ impl Master {
             }
         }
     }
+}
+
+/// A fault's `EPOCH:N` from environment variable `name` (None: unset or not that).
+fn fault_at(name: &str) -> Option<(u32, u64)> {
+    let v = std::env::var(name).ok()?;
+    let (e, n) = v.split_once(':')?;
+    Some((e.parse().ok()?, n.parse().ok()?))
 }

@@ -122,6 +122,7 @@ pub fn json(c: &Core, now: Instant) -> Value {
             "last_heartbeat_s": info.and_then(|r| ago(now, r.last_heartbeat)),
             "incarnation": info.map(|r| r.incarnation),
             "refused": info.map(|r| r.refused),
+            "decisions_resent": info.map(|r| r.resent),
         }));
     }
     for (id, r) in &c.registry().robots {

@@ -153,22 +153,67 @@ fn manifest(c: &Case) -> String {
 /// restarts it. Returns the result and the journal, checked whole (no record
 /// lost or numbered twice, no state authorized twice).
 pub fn master_killed_before_durable(task: &str, n: u32) -> (Value, Journal) {
+    let (r, journal, log) = with_master_fault(
+        task,
+        "undurable",
+        "MANYHANDS_FAULT_MASTER_KILL_AFTER_AUTHORIZATION",
+        n,
+        true,
+    );
+    assert!(
+        log.contains("killed after publishing an authorization"),
+        "the first master was killed by the fault: {}",
+        log.lines().rev().take(20).collect::<Vec<_>>().join("\n")
+    );
+    (r, journal)
+}
+
+/// The run's master leaves its `n`-th authorization unpublished (journalled as
+/// any other: the master's `MANYHANDS_FAULT_MASTER_LOSE_AUTHORIZATION` fault),
+/// as if the bus had lost it on its way to every agent, their sessions alive.
+/// Returns the result, the journal (checked whole) and the master's log.
+pub fn authorization_lost_on_its_way(task: &str, n: u32) -> (Value, Journal, String) {
+    let (r, journal, log) = with_master_fault(
+        task,
+        "lostauth",
+        "MANYHANDS_FAULT_MASTER_LOSE_AUTHORIZATION",
+        n,
+        false,
+    );
+    assert!(
+        log.contains("fault: an authorization lost on its way"),
+        "the master lost an authorization by the fault: {}",
+        log.lines().rev().take(20).collect::<Vec<_>>().join("\n")
+    );
+    (r, journal, log)
+}
+
+/// `fleet up` of paper task `task` with the first master's fault `env` set to
+/// `1:n` (the master restarted by the launcher if `master_restart`): the result,
+/// the journal, checked whole, and the master's log.
+fn with_master_fault(
+    task: &str,
+    tag: &str,
+    env: &str,
+    n: u32,
+    master_restart: bool,
+) -> (Value, Journal, String) {
     let _guard = fleet_lock();
     let dir = tempfile::tempdir().expect("temp dir");
     let out = dir.path().join("run");
-    let run = run_id(&format!("{task}undurable"));
+    let run = run_id(&format!("{task}{tag}"));
     let c = Case {
         task,
         name: "master",
         on_loss: "recover",
         agent_restart: false,
-        master_restart: true,
+        master_restart,
         spares: false,
         fault: String::new(),
         victim: None,
         pace: None,
     };
-    let path = dir.path().join(format!("{task}-undurable.toml"));
+    let path = dir.path().join(format!("{task}-{tag}.toml"));
     std::fs::write(&path, manifest(&c)).expect("manifest");
     let o = crate::run(
         std::process::Command::new(crate::bin("fleet"))
@@ -183,10 +228,7 @@ pub fn master_killed_before_durable(task: &str, n: u32) -> (Value, Journal) {
                 "--timeout-s",
                 "180",
             ])
-            .env(
-                "MANYHANDS_FAULT_MASTER_KILL_AFTER_AUTHORIZATION",
-                format!("1:{n}"),
-            ),
+            .env(env, format!("1:{n}")),
         Duration::from_secs(240),
     );
     let r: Value = serde_json::from_str(&o.stdout).unwrap_or_else(|e| {
@@ -198,14 +240,9 @@ pub fn master_killed_before_durable(task: &str, n: u32) -> (Value, Journal) {
     let journal = read(&out.join("journal.mhj")).expect("journal");
     journal_whole(&journal);
     let log = std::fs::read_to_string(out.join("logs/master.log")).unwrap_or_default();
-    assert!(
-        log.contains("killed after publishing an authorization"),
-        "the first master was killed by the fault: {}",
-        log.lines().rev().take(20).collect::<Vec<_>>().join("\n")
-    );
     assert_eq!(r["world"]["dropped"], false, "nothing was dropped");
     assert_clean(&run);
-    (r, journal)
+    (r, journal, log)
 }
 
 /// Column `name` of the world's CSV by tick.

@@ -327,3 +327,39 @@ fn task3_master_killed_between_publishing_and_journalling_an_authorization() {
 fn task4_master_killed_between_publishing_and_journalling_an_authorization() {
     killed_between_publishing_and_journalling("task4", 2);
 }
+
+/// An authorization lost on its way to every agent, their sessions alive (the
+/// master's `MANYHANDS_FAULT_MASTER_LOSE_AUTHORIZATION` fault): the agents'
+/// heartbeats show it lacking, the master sends it again, and the run completes
+/// with no state authorized twice, no master restarted and nobody lost.
+fn lost_on_its_way(task: &str, n: u32) {
+    let (r, journal, log) = manyhands_tests::faults::authorization_lost_on_its_way(task, n);
+    succeeded(&r);
+    assert_eq!(
+        r["success"], true,
+        "the task succeeded: {:#}",
+        r["world"]["predicate"]
+    );
+    assert_eq!(r["journal"]["masters"], 1, "one master throughout");
+    assert!(
+        log.contains("sending them again"),
+        "the master sent the lost authorization again: {}",
+        log.lines().rev().take(20).collect::<Vec<_>>().join("\n")
+    );
+    let lost = journal
+        .entries
+        .iter()
+        .filter(|e| matches!(e.event, manyhands_shared::journal::Event::Lost { .. }))
+        .count();
+    assert_eq!(lost, 0, "nobody was declared lost");
+}
+
+#[test]
+fn task1_an_authorization_lost_on_its_way_is_sent_again() {
+    lost_on_its_way("task1", 2);
+}
+
+#[test]
+fn task3_an_authorization_of_a_joint_state_lost_on_its_way_is_sent_again() {
+    lost_on_its_way("task3", 3);
+}

@@ -22,6 +22,10 @@ impl Core {
             seal: [0; 16],
         };
         d.seal = seal(&self.settings.decision_key, &d);
+        if self.recent.len() == super::RESEND_KEPT {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(d.clone());
         let run = self.settings.fleet.as_str();
         tracing::info!(run, seq = d.seq, kind = decision_name(&d.kind), args = %decision_args(&d.kind), "decision");
         if let DecisionKind::Authorize(list) = &d.kind {

@@ -114,6 +114,13 @@ impl Core {
             self.refuse(key, reason, at);
             return;
         }
+        // Decisions out a heartbeat ago that the agent has still not taken, and it
+        // took nothing since its last heartbeat: they were lost on the way (an
+        // agent takes decisions in order, and holds those after a gap).
+        let lacking = r.last_heartbeat.is_some()
+            && h.decision_seq == r.decision_seq
+            && h.decision_seq < r.owed_seq;
+        r.owed_seq = self.seq;
         r.last_heartbeat = Some(at);
         r.holding = h.holding;
         r.decision_seq = h.decision_seq;
@@ -126,6 +133,9 @@ impl Core {
             for d in w.decisions {
                 self.adopt(key, &h.robot, d, at);
             }
+        }
+        if lacking {
+            self.resend(&h.robot, h.decision_seq);
         }
         let Some(r) = self.registry.robots.get_mut(&h.robot) else {
             return;

@@ -8,6 +8,8 @@
 //! - `decide`: decisions (numbered, journalled before published), authorizations,
 //!   the end of the run, carrying out the recovery's actions;
 //! - `inbound`: reports, heartbeats, liveliness tokens, the timers;
+//! - `resend`: decisions a robot's heartbeat shows were lost on their way, sent
+//!   again;
 //! - `facts`: what the recovery asks of the fleet;
 //! - `replay`: a restarted master rebuilt from the journal.
 
@@ -15,6 +17,7 @@ mod decide;
 mod facts;
 mod inbound;
 mod replay;
+mod resend;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -41,6 +44,9 @@ pub enum Effect {
     SyncSoon,
     /// Publish a decision (already journalled).
     Publish(Decision),
+    /// Publish again a decision published before: a robot's heartbeat shows it
+    /// was lost on its way there ([`RESEND_AT_ONCE`]).
+    Resend(Decision),
     /// Log a summary of refused messages.
     LogRefusals(String),
 }
@@ -105,6 +111,13 @@ pub struct Settings {
 /// slack at the fourth restart, and every agent refused the master).
 pub const SEQ_GAP_ON_RESUME: u64 = 1 << 20;
 
+/// How many of its latest decisions a master keeps to send again.
+pub const RESEND_KEPT: usize = 1024;
+/// How many decisions a master sends again at once to a robot whose heartbeat
+/// shows it lacks decisions that were out a heartbeat before: the agent holds what
+/// came after the gap and takes it all once the missing ones come.
+pub const RESEND_AT_ONCE: usize = 32;
+
 /// How often refused messages are summarised in the log.
 pub const REFUSAL_SUMMARY_INTERVAL: Duration = Duration::from_secs(5);
 
@@ -148,6 +161,9 @@ pub struct Core {
     /// Decisions of earlier masters it adopted from a witness (those the journal
     /// held are known from `journal_heads`).
     adopted: std::collections::BTreeSet<u64>,
+    /// This master's latest decisions, oldest first, to send again (at most
+    /// [`RESEND_KEPT`]).
+    recent: std::collections::VecDeque<Decision>,
     effects: Vec<Effect>,
 }
 
@@ -184,6 +200,7 @@ impl Core {
             gather_until: None,
             run_on_disk: false,
             adopted: std::collections::BTreeSet::new(),
+            recent: std::collections::VecDeque::new(),
             effects: Vec::new(),
             settings,
         };
@@ -211,6 +228,7 @@ impl Core {
             program: self.hash,
             epoch: self.epoch,
             seq: self.seq,
+            first_seq: self.first_seq,
             journal: self.journal_heads.clone(),
         }
     }

@@ -5,18 +5,10 @@
 use std::time::Instant;
 
 use manyhands_shared::protocol::{
-    Decision, DecisionKind, MasterBeat, ReportKind, StepBaseline, WITNESS_KEPT, Witness,
+    Decision, DecisionKind, Heard, MasterBeat, ReportKind, StepBaseline, WITNESS_KEPT, Witness,
 };
 
 use super::Control;
-
-/// How far beyond the latest number an agent knows a decision's number may be,
-/// per master incarnation it jumps: a restarted master skips
-/// `SEQ_GAP_ON_RESUME` (2^20) per master since the journal's last decision, and
-/// a master issues far fewer than 2^20 decisions while an agent is cut off.
-const SEQ_SLACK: u64 = 1 << 21;
-/// How many master incarnations a decision may jump at once.
-const MAX_EPOCH_JUMP: u32 = 16;
 
 /// A resync's orders.
 struct Resync {
@@ -41,12 +33,16 @@ impl Control {
 
     /// The master's beat.
     pub fn on_beat(&mut self, b: &MasterBeat, now: Instant) {
-        if b.program == self.hash && self.plausible(b.epoch, b.seq) {
+        if b.program == self.hash && self.order.plausible(b.epoch, b.seq, self.beat_seq) {
             self.last_master = Some(now);
             self.master_alive = true;
             self.beat_seq = self.beat_seq.max(b.seq);
             if self.beat_master.as_ref().is_none_or(|m| b.epoch >= m.epoch) {
                 self.beat_master = Some(b.clone());
+            }
+            // A new master's decisions wait for its beat (its first number).
+            for d in self.order.on_beat(b.epoch, b.first_seq).unwrap_or_default() {
+                self.take(d);
             }
         }
     }
@@ -63,36 +59,42 @@ impl Control {
         self.refused.garbage += 1;
     }
 
-    /// Whether a decision numbered `seq` by master incarnation `epoch` is one the
-    /// master could have issued, given what this agent has heard.
-    fn plausible(&self, epoch: u32, seq: u64) -> bool {
-        let jump = epoch.saturating_sub(self.epoch);
-        if self.epoch != 0 && jump > MAX_EPOCH_JUMP {
-            return false;
-        }
-        let known = self.decision_seq.max(self.beat_seq);
-        seq <= known.saturating_add(SEQ_SLACK * (1 + u64::from(jump)))
-    }
-
-    /// A decision of the master.
+    /// A decision of the master, taken in the master's order
+    /// ([`InOrder`](manyhands_shared::protocol::InOrder)): one
+    /// after a gap waits for the missing ones, heard again it is a duplicate.
     pub fn on_decision(&mut self, d: Decision, now: Instant) {
         if d.program != self.hash {
             self.refused.foreign += 1;
             return;
         }
-        if d.seq <= self.decision_seq && self.decision_seq != 0 {
-            self.refused.stale += 1;
-            return;
-        }
-        if !self.plausible(d.epoch, d.seq) {
+        if self.order.is_new(&d) && !self.order.plausible(d.epoch, d.seq, self.beat_seq) {
             self.refused.implausible += 1;
             tracing::warn!(robot = %self.who.robot, seq = d.seq, epoch = d.epoch, "refused a decision numbered beyond what the master could have issued");
             return;
         }
-        self.last_master = Some(now);
-        self.master_alive = true;
-        self.decision_seq = d.seq;
-        self.epoch = self.epoch.max(d.epoch);
+        let after = self.order.seq();
+        match self.order.hear(d, self.incarnation != 0) {
+            Heard::Stale => self.refused.stale += 1,
+            Heard::Duplicate | Heard::Past => {}
+            Heard::Held => {
+                self.last_master = Some(now);
+                self.master_alive = true;
+                if self.order.held() == 1 {
+                    tracing::warn!(robot = %self.who.robot, after, "a gap in the master's decisions: holding the later ones until the missing come again");
+                }
+            }
+            Heard::Take(ds) => {
+                self.last_master = Some(now);
+                self.master_alive = true;
+                for d in ds {
+                    self.take(d);
+                }
+            }
+        }
+    }
+
+    /// Acts on decision `d`, the next in the master's order.
+    fn take(&mut self, d: Decision) {
         if let (Some(awaited), Some((robot, seq))) = (self.awaiting, &d.in_reply_to)
             && *robot == self.who.robot
             && *seq == awaited

@@ -73,8 +73,8 @@ pub struct Control {
     sent: VecDeque<Report>,
     /// Reports to publish now.
     outbox: Vec<Report>,
-    decision_seq: u64,
-    epoch: u32,
+    /// The master's decisions taken, in its order, and those held after a gap.
+    order: manyhands_shared::protocol::InOrder,
     /// The latest decision number the master's beat announced.
     beat_seq: u64,
     /// The newest master's beat (its epoch, and what its journal held of the
@@ -144,8 +144,7 @@ impl Control {
             report_seq: 0,
             sent: VecDeque::new(),
             outbox: Vec::new(),
-            decision_seq: 0,
-            epoch: 0,
+            order: manyhands_shared::protocol::InOrder::default(),
             beat_seq: 0,
             beat_master: None,
             kept: VecDeque::new(),
@@ -201,6 +200,7 @@ impl Control {
         self.reported_holding = holding;
         let reason = match (holding, self.held, self.master_ok(now)) {
             (false, _, _) => String::new(),
+            (true, false, true) if self.order.held() > 0 => "decisions missing".to_string(),
             (true, true, _) => "master hold".to_string(),
             (true, false, false) => "master lost".to_string(),
             (true, false, true) => "not ready".to_string(),
@@ -220,7 +220,7 @@ impl Control {
     /// next tick (which a slow or waiting world may not send for a while). Call
     /// this on every turn of the loop.
     pub fn on_time(&mut self, now: Instant) {
-        if self.ready && !self.reported_holding && !self.master_ok(now) {
+        if self.ready && !self.reported_holding && (!self.master_ok(now) || self.order.held() > 0) {
             self.note_holding(true, now);
         }
         if self.incarnation == 0
@@ -260,10 +260,12 @@ impl Control {
     ///
     /// A robot catching up with a slot (a spare replaying a lost robot's approach
     /// and grasp) moves while the master holds the rest of the fleet: the hold is
-    /// for it, unless the master stopped its catch-up too.
+    /// for it, unless the master stopped its catch-up too. A robot whose agent
+    /// knows it lacks decisions (it heard one after a gap) holds until they come:
+    /// the missing one may be a hold.
     pub fn holding(&self, now: Instant) -> bool {
         let catching_up = !self.hold_catch_up && self.active.as_ref().is_some_and(|a| a.catch_up);
-        !self.ready || (self.held && !catching_up) || !self.master_ok(now)
+        !self.ready || (self.held && !catching_up) || !self.master_ok(now) || self.order.held() > 0
     }
 
     fn begin(&mut self, slot: u16, state: u16, delay_ms: u32, catch_up: bool) {
@@ -286,7 +288,7 @@ impl Control {
             let st = self.program.machines[slot as usize].states[state as usize].clone();
             let run = StateRun::resume(st, self.site, step as usize, baseline);
             let mut a = Active::resumed(slot, state, run);
-            a.open_spans(&self.who.robot, &self.hash.short(), self.decision_seq);
+            a.open_spans(&self.who.robot, &self.hash.short(), self.order.seq());
             self.active = Some(a);
         }
     }
@@ -336,7 +338,7 @@ impl Control {
         // The names of the spans are made only when a span opens: not on every tick.
         if !a.started {
             a.started = true;
-            a.open_spans(&self.who.robot, &self.hash.short(), self.decision_seq);
+            a.open_spans(&self.who.robot, &self.hash.short(), self.order.seq());
             if !a.catch_up {
                 let (slot, state) = (a.slot, a.state);
                 self.report(ReportKind::StateStarted {
@@ -413,7 +415,7 @@ impl Control {
     fn answer(&self, stamp: Stamp, flags: u32) -> Answer {
         Answer {
             stamp,
-            decision_seq: self.decision_seq,
+            decision_seq: self.order.seq(),
             flags,
             pid: self.who.pid,
         }
@@ -433,9 +435,14 @@ impl Control {
             .map(|_| self.answer(self.last_stamp, self.flags(now)))
     }
 
-    /// Latest decision seen.
+    /// Latest decision taken (those after a gap wait: see [`Control::decisions_held`]).
     pub fn decision_seq(&self) -> u64 {
-        self.decision_seq
+        self.order.seq()
+    }
+
+    /// How many decisions wait for missing ones before them.
+    pub fn decisions_held(&self) -> usize {
+        self.order.held()
     }
     /// The incarnation issued (0 until admitted).
     pub fn incarnation(&self) -> u64 {

@@ -49,16 +49,20 @@ impl Rig {
     fn at(&self, ms: u64) -> Instant {
         self.t0 + Duration::from_millis(ms)
     }
-    fn decide(&mut self, kind: DecisionKind, ms: u64) {
+    /// The master's next decision, not yet delivered.
+    fn next(&mut self, kind: DecisionKind) -> Decision {
         self.seq += 1;
-        let d = Decision {
+        Decision {
             program: self.hash,
             epoch: 1,
             seq: self.seq,
             in_reply_to: None,
             kind,
-            seal: [0; 16],
-        };
+            seal: [self.seq as u8; 16],
+        }
+    }
+    fn decide(&mut self, kind: DecisionKind, ms: u64) {
+        let d = self.next(kind);
         self.c.on_decision(d, self.at(ms));
     }
     fn admit(&mut self, ms: u64) {
@@ -89,6 +93,7 @@ impl Rig {
             program: self.hash,
             epoch: 1,
             seq: self.seq,
+            first_seq: 1,
             journal: Vec::new(),
         };
         self.c.on_beat(&b, self.at(ms));
@@ -241,7 +246,8 @@ fn a_decision_numbered_beyond_what_the_master_could_issue_is_refused() {
     r.decide(DecisionKind::Hold { reason: "x".into() }, 20);
     assert!(r.c.holding(r.at(20)));
     assert_eq!(r.c.decision_seq(), r.seq);
-    // So is a restarted master's, numbered past a gap.
+    // So is a restarted master's, numbered past a gap (once its beat says
+    // where its numbers begin).
     let resumed = Decision {
         program: r.hash,
         epoch: 2,
@@ -250,8 +256,94 @@ fn a_decision_numbered_beyond_what_the_master_could_issue_is_refused() {
         kind: DecisionKind::Resume,
         seal: [0; 16],
     };
+    let beat = MasterBeat {
+        program: r.hash,
+        epoch: 2,
+        seq: resumed.seq,
+        first_seq: resumed.seq,
+        journal: vec![(1, r.seq)],
+    };
     r.c.on_decision(resumed, r.at(30));
+    assert!(r.c.holding(r.at(30)), "held until its beat");
+    r.c.on_beat(&beat, r.at(30));
     assert!(!r.c.holding(r.at(30)));
+}
+
+#[test]
+fn a_decision_after_a_gap_waits_for_the_missing_one_and_one_heard_again_is_no_refusal() {
+    let mut r = rig("r-0");
+    r.admit(0);
+    r.authorize(0, 0);
+    // A hold is lost on the way; the ack after it comes.
+    let lost = r.next(DecisionKind::Hold { reason: "x".into() });
+    let ack = r.next(DecisionKind::Ack);
+    r.c.on_decision(ack.clone(), r.at(10));
+    assert_eq!(r.c.decision_seq(), 2, "its heartbeat shows what it lacks");
+    assert_eq!(r.c.decisions_held(), 1, "the ack waits for its turn");
+    assert!(
+        r.c.holding(r.at(10)),
+        "it holds while it lacks a decision (the lost one may be a hold)"
+    );
+    // The master sends both again: they are taken in order.
+    r.c.on_decision(lost, r.at(20));
+    assert_eq!(r.c.decision_seq(), 4);
+    assert_eq!(r.c.decisions_held(), 0);
+    assert!(r.c.holding(r.at(20)), "the lost hold is taken");
+    r.c.on_decision(ack.clone(), r.at(20));
+    assert_eq!(
+        r.c.refused().stale,
+        0,
+        "a decision heard again is no refusal"
+    );
+    // A decision numbered like one taken but not it is stale, and changes nothing.
+    let mut other = ack;
+    other.kind = DecisionKind::Resume;
+    other.seal = [0xee; 16];
+    r.c.on_decision(other, r.at(20));
+    assert_eq!(r.c.refused().stale, 1);
+    assert!(r.c.holding(r.at(20)));
+    r.decide(DecisionKind::Resume, 30);
+    assert!(!r.c.holding(r.at(30)));
+}
+
+#[test]
+fn a_new_master_is_taken_past_a_gap_once_its_beat_came_and_ends_what_its_predecessor_left_held() {
+    let mut r = rig("r-0");
+    r.admit(0);
+    r.authorize(0, 0);
+    let _lost = r.next(DecisionKind::Ack);
+    let early = r.next(DecisionKind::Hold { reason: "x".into() });
+    r.c.on_decision(early, r.at(10));
+    assert_eq!(r.c.decisions_held(), 1);
+    let resumed = Decision {
+        program: r.hash,
+        epoch: 2,
+        seq: r.seq + (1 << 20),
+        in_reply_to: None,
+        kind: DecisionKind::Resume,
+        seal: [0; 16],
+    };
+    r.c.on_decision(resumed.clone(), r.at(20));
+    assert_eq!(r.c.decisions_held(), 2, "a new master's wait for its beat");
+    let beat = MasterBeat {
+        program: r.hash,
+        epoch: 2,
+        seq: resumed.seq,
+        first_seq: resumed.seq,
+        journal: vec![(1, 2)],
+    };
+    r.c.on_beat(&beat, r.at(20));
+    assert_eq!(
+        r.c.decision_seq(),
+        resumed.seq,
+        "a restarted master skips ahead"
+    );
+    assert_eq!(
+        r.c.decisions_held(),
+        0,
+        "its predecessor's held decisions are over"
+    );
+    assert!(!r.c.holding(r.at(20)));
 }
 
 #[test]
@@ -388,6 +480,7 @@ fn a_restarted_masters_beat_makes_the_agent_witness_what_its_journal_lacks() {
         program: r.hash,
         epoch: 2,
         seq: 1 << 20,
+        first_seq: 1 << 20,
         journal: vec![(1, 2)],
     };
     r.c.on_beat(&b, r.at(30));

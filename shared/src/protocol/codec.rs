@@ -8,7 +8,7 @@ use bincode::{Decode, Encode};
 use crate::codec::{from_bytes, to_bytes};
 
 /// The protocol version this build speaks.
-pub const PROTOCOL_VERSION: u8 = 3;
+pub const PROTOCOL_VERSION: u8 = 4;
 
 /// A message of the fleet protocol: its type names its kind.
 pub trait Message: Encode + Decode<()> {
@@ -111,7 +111,7 @@ mod tests {
         let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
         assert_eq!(
             hex,
-            "4d4844030707070707070707070707070707070707070707070707070707070707070707012a01066c6966742d3103020106\
+            "4d4844040707070707070707070707070707070707070707070707070707070707070707012a01066c6966742d3103020106\
              6c6966742d3100020009090909090909090909090909090909",
             "the wire format changed: bump PROTOCOL_VERSION and update this golden"
         );

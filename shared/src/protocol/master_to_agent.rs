@@ -168,6 +168,9 @@ pub struct MasterBeat {
     pub epoch: u32,
     /// Latest decision's sequence number.
     pub seq: u64,
+    /// This master's first decision number (a restarted master skips ahead): an
+    /// agent that hears a later decision of it first has lost those before.
+    pub first_seq: u64,
     /// Per earlier master (epoch), the last of its decisions the journal held when
     /// this master started: agents witness back every authorization of an earlier
     /// master numbered past its entry, or of a master missing here

@@ -11,8 +11,8 @@ use std::collections::VecDeque;
 
 use manyhands_shared::program::ProgramHash;
 use manyhands_shared::protocol::{
-    Decision, DecisionKind, Heartbeat, MasterBeat, RefusedCounts, Report, ReportKind, StepBaseline,
-    WITNESS_KEPT, Witness,
+    Decision, DecisionKind, Heard, Heartbeat, InOrder, MasterBeat, RefusedCounts, Report,
+    ReportKind, StepBaseline, WITNESS_KEPT, Witness,
 };
 
 /// How long every state of the test program takes, ms of working time.
@@ -22,13 +22,6 @@ const JOIN_REPEAT_MS: u64 = 500;
 /// How long an agent goes without a word from its master before it holds (the
 /// default deadlines' `agent_hold_after`).
 const HOLD_AFTER_MS: u64 = 300;
-/// The agent's plausibility rule (robot-agent `control/decisions.rs`): a decision
-/// may be numbered at most this far beyond the latest the agent knows, per master
-/// incarnation it jumps, plus one.
-const SEQ_SLACK: u64 = 1 << 21;
-/// How many master incarnations a decision may jump at once.
-const MAX_EPOCH_JUMP: u32 = 16;
-
 /// The state an agent runs.
 #[derive(Debug, Clone)]
 struct Act {
@@ -62,8 +55,8 @@ pub struct Proc {
     /// Reports of this incarnation, to send again after a resync.
     sent: Vec<Report>,
     outbox: Vec<Report>,
-    decision_seq: u64,
-    epoch: u32,
+    /// The decisions taken, in the master's order ([`InOrder`], as the agent).
+    order: InOrder,
     beat_seq: u64,
     /// The newest master's beat.
     beat_master: Option<MasterBeat>,
@@ -98,8 +91,7 @@ impl Proc {
             report_seq: 0,
             sent: Vec::new(),
             outbox: Vec::new(),
-            decision_seq: 0,
-            epoch: 0,
+            order: InOrder::default(),
             beat_seq: 0,
             beat_master: None,
             kept: VecDeque::new(),
@@ -169,13 +161,18 @@ impl Proc {
         }
     }
 
+    /// The last decision it took.
+    pub fn decision_seq(&self) -> u64 {
+        self.order.seq()
+    }
+
     /// Its heartbeat now.
     pub fn heartbeat(&self) -> Heartbeat {
         Heartbeat {
             program: self.hash,
             robot: self.robot.clone(),
             incarnation: self.incarnation,
-            decision_seq: self.decision_seq,
+            decision_seq: self.order.seq(),
             tick: self.now_ms,
             holding: self.holding(),
             refused: RefusedCounts::default(),
@@ -186,22 +183,16 @@ impl Proc {
         }
     }
 
-    fn plausible(&self, epoch: u32, seq: u64) -> bool {
-        let jump = epoch.saturating_sub(self.epoch);
-        if self.epoch != 0 && jump > MAX_EPOCH_JUMP {
-            return false;
-        }
-        let known = self.decision_seq.max(self.beat_seq);
-        seq <= known.saturating_add(SEQ_SLACK * (1 + u64::from(jump)))
-    }
-
     /// The master's beat.
     pub fn on_beat(&mut self, b: &MasterBeat) {
-        if b.program == self.hash && self.plausible(b.epoch, b.seq) {
+        if b.program == self.hash && self.order.plausible(b.epoch, b.seq, self.beat_seq) {
             self.last_master_ms = Some(self.now_ms);
             self.beat_seq = self.beat_seq.max(b.seq);
             if self.beat_master.as_ref().is_none_or(|m| b.epoch >= m.epoch) {
                 self.beat_master = Some(b.clone());
+            }
+            for d in self.order.on_beat(b.epoch, b.first_seq).unwrap_or_default() {
+                self.take(&d);
             }
         }
     }
@@ -214,33 +205,48 @@ impl Proc {
     /// Whether the robot holds now (a catch-up moves while the fleet holds).
     pub fn holding(&self) -> bool {
         let catching_up = !self.hold_catch_up && self.active.as_ref().is_some_and(|a| a.catch_up);
-        !self.ready || (self.held && !catching_up) || !self.master_ok()
+        !self.ready || (self.held && !catching_up) || !self.master_ok() || self.order.held() > 0
     }
 
-    /// A decision: refused (why) if stale or implausible, as the agent refuses it.
+    /// A decision: refused (why) if stale or implausible, as the agent refuses it;
+    /// one after a gap waits for the missing ones, one heard again changes nothing.
     pub fn on_decision(&mut self, d: &Decision) -> Result<(), String> {
         if d.program != self.hash {
             return Ok(());
         }
-        if d.seq <= self.decision_seq && self.decision_seq != 0 {
-            return Err(format!(
-                "{} refuses decision {} as stale (it took {})",
-                self.robot, d.seq, self.decision_seq
-            ));
-        }
-        if !self.plausible(d.epoch, d.seq) {
+        if self.order.is_new(d) && !self.order.plausible(d.epoch, d.seq, self.beat_seq) {
             return Err(format!(
                 "{} refuses decision {} of epoch {} as implausible (it knows {} of epoch {})",
                 self.robot,
                 d.seq,
                 d.epoch,
-                self.decision_seq.max(self.beat_seq),
-                self.epoch
+                self.order.seq().max(self.beat_seq),
+                self.order.epoch()
             ));
         }
-        self.last_master_ms = Some(self.now_ms);
-        self.decision_seq = d.seq;
-        self.epoch = self.epoch.max(d.epoch);
+        let taken = self.order.seq();
+        match self.order.hear(d.clone(), self.incarnation != 0) {
+            Heard::Stale => Err(format!(
+                "{} refuses decision {} as stale (it took {taken})",
+                self.robot, d.seq
+            )),
+            Heard::Duplicate | Heard::Past => Ok(()),
+            Heard::Held => {
+                self.last_master_ms = Some(self.now_ms);
+                Ok(())
+            }
+            Heard::Take(ds) => {
+                self.last_master_ms = Some(self.now_ms);
+                for d in &ds {
+                    self.take(d);
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Acts on decision `d`, the next in the master's order.
+    fn take(&mut self, d: &Decision) {
         if matches!(d.kind, DecisionKind::Authorize(_)) {
             if self.kept.len() == WITNESS_KEPT {
                 self.kept.pop_front();
@@ -304,7 +310,6 @@ impl Proc {
             DecisionKind::Resync { .. } => {}
             DecisionKind::Stop { .. } => self.stopped = true,
         }
-        Ok(())
     }
 
     fn begin(&mut self, slot: u16, state: u16, catch_up: bool) {

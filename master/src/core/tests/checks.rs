@@ -165,7 +165,10 @@ impl World {
         }
         let r = &self.robots[i];
         let rec = self.core.recovery();
-        for (s, sr) in rec.slots().iter().enumerate() {
+        // A robot that lost a decision on its way (a hold, perhaps) works on until
+        // the master sends it again, within `LOST_NOTICED_MS` (checked as time
+        // passes).
+        for (s, sr) in rec.slots().iter().enumerate().filter(|_| r.lost.is_none()) {
             assert!(
                 !sr.without_robot(),
                 "(d) {} works on slot {} state {} while slot {s} has no robot ({})",

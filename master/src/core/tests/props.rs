@@ -1,5 +1,5 @@
 //! Random interleavings of time, agents dying and coming back as new incarnations,
-//! links cut, reports dropped and master crashes (at any effect, keeping any part
+//! links cut, reports dropped, decisions lost on their way and master crashes (at any effect, keeping any part
 //! of the journal's unsynced tail) against the run's invariants: decision numbers
 //! never reused, no state authorized twice, each loss journalled once per robot
 //! incarnation until it is recovered, nobody working while a slot has no robot (a
@@ -27,6 +27,8 @@ enum Step {
     Back(usize),
     /// The robot's next report is lost.
     Drop(usize),
+    /// The next decision is lost on its way to the robot (its session survives).
+    Lose(usize),
     /// The robot's link to the master is cut for a while: what it sends is lost.
     Cut { robot: usize, ms: u64 },
     /// The master crashes after `after` more effects (now if `None`), keeping
@@ -41,6 +43,7 @@ fn step() -> impl Strategy<Value = Step> {
             .prop_map(|(robot, token_goes)| Step::Silence { robot, token_goes }),
         3 => (0..4usize).prop_map(Step::Back),
         2 => (0..4usize).prop_map(Step::Drop),
+        2 => (0..4usize).prop_map(Step::Lose),
         1 => (0..4usize, 0..1_500u64).prop_map(|(robot, ms)| Step::Cut { robot, ms }),
         3 => (proptest::option::of(0..12u32), 0..4usize)
             .prop_map(|(after, keep)| Step::Restart { after, keep }),
@@ -70,6 +73,7 @@ fn run(
             Step::Silence { robot, token_goes } => w.silence(robot % n, token_goes),
             Step::Back(robot) => w.back(robot % n),
             Step::Drop(robot) => w.drop_next(robot % n),
+            Step::Lose(robot) => w.lose_next(robot % n),
             Step::Cut { robot, ms } => w.cut(robot % n, ms),
             Step::Restart { after, keep } => w.restart(after, keep),
         }
@@ -155,12 +159,14 @@ fn the_random_faults_reach_restarts_recoveries_and_handovers() {
         any::<bool>(),
     );
     let (mut restarted, mut recovered, mut handed, mut aborted) = (0, 0, 0, 0);
-    let mut adopted = 0;
+    let (mut adopted, mut resent) = (0, 0);
     for _ in 0..400 {
         let (steps, rejoin_s, reassign, spare) =
             cases.new_tree(&mut runner).expect("a case").current();
         let w = run(&steps, rejoin_s * 1_000, reassign, spare).expect("the invariants hold");
         let completed = w.core.done().is_some_and(|d| d.0);
+        // A decision lost on its way, sent again, and the run completed.
+        resent += usize::from(completed && w.resent > 0);
         let lost = w.disk.iter().any(|e| matches!(e, Event::Lost { .. }));
         restarted += usize::from(completed && w.restarts >= 2);
         recovered += usize::from(completed && lost);
@@ -179,13 +185,20 @@ fn the_random_faults_reach_restarts_recoveries_and_handovers() {
         }));
     }
     assert!(
-        restarted > 40 && recovered > 40 && handed > 10 && aborted > 10 && adopted > 10,
+        restarted > 40
+            && recovered > 40
+            && handed > 10
+            && aborted > 10
+            && adopted > 10
+            && resent > 10,
         "of 400 cases: completed through 2 restarts or more {restarted}, through a \
          recovery {recovered}, the spare taking a slot {handed}; aborted {aborted}; \
-         an authorization taken back from the witnesses {adopted}"
+         an authorization taken back from the witnesses {adopted}; completed with \
+         lost decisions sent again {resent}"
     );
     eprintln!(
         "of 400 cases: {restarted} through 2+ restarts, {recovered} through a recovery, \
-         {handed} handed to the spare, {aborted} aborted, {adopted} adopted a witnessed authorization"
+         {handed} handed to the spare, {aborted} aborted, {adopted} adopted a witnessed \
+         authorization, {resent} completed with lost decisions sent again"
     );
 }

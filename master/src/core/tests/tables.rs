@@ -479,3 +479,25 @@ fn a_restarted_master_adopts_only_sealed_witnesses() {
     assert_eq!(w.core.refused().unsealed, 2);
     assert_eq!(w.core.coordinator().fired(), before);
 }
+
+// --- decisions lost on their way -------------------------------------------------
+
+#[test]
+fn a_decision_lost_on_its_way_is_sent_again_and_the_run_ends() {
+    // Every robot loses one decision at some moment of the run (a hold or an
+    // authorization, whichever comes next), its session alive: each one's
+    // heartbeats show it lacking, the master sends it again, the run completes.
+    for at_ms in [150, 320, 700, 1_000] {
+        for robot in 0..3 {
+            let mut w = World::new(policy(5_000, false), false);
+            w.advance(at_ms);
+            w.lose_next(robot);
+            completes(&mut w);
+            assert!(
+                w.resent > 0 || w.robots[robot].lose_next,
+                "robot {robot} at {at_ms} ms: a decision was lost and sent again\n{}",
+                w.story()
+            );
+        }
+    }
+}

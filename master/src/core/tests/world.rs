@@ -24,6 +24,12 @@ use crate::recovery::Policy;
 pub const DT_MS: u64 = 20;
 /// Heartbeats and the master's beat, ms.
 pub const BEAT_MS: u64 = 100;
+/// How long a decision lost on its way to a reachable robot may stay missing:
+/// the master sends it again on the second heartbeat after it was out that
+/// shows the agent took nothing since the one before (the first may have left
+/// before it was out) — the third, when a new master's beat let the agent take
+/// the decisions before the gap in between.
+pub const LOST_NOTICED_MS: u64 = 3 * BEAT_MS + 2 * DT_MS;
 /// The fleet's id.
 const FLEET: &str = "f";
 /// The spare's id (a robot of the catalog, no slot of the program).
@@ -78,6 +84,13 @@ pub struct Robot {
     pub(super) unreachable_since: Option<u64>,
     pub(super) cut_until: Option<u64>,
     pub(super) drop_next: bool,
+    /// The next decision published does not reach it (its session survives).
+    pub(super) lose_next: bool,
+    /// A decision lost on its way to it and not taken since, and since when it
+    /// has been reachable: the master must send it again within
+    /// [`LOST_NOTICED_MS`], and until then the robot may work through a hold it
+    /// never heard.
+    pub(super) lost: Option<(u64, u64)>,
     /// The longest time the master did not hear from it, ms.
     pub(super) away_max_ms: u64,
     /// A report of it was lost (dropped, or sent while cut off) and none arrived
@@ -140,6 +153,8 @@ pub struct World {
     /// appended since the last sync.
     pub(super) crash: Option<(Crash, usize)>,
     pub(super) restarts: u32,
+    /// Decisions the master sent again.
+    pub(super) resent: u32,
     /// Why the master gave up (its tick failed).
     pub(super) failed: Option<String>,
     pub(super) next_master_beat_ms: u64,
@@ -179,6 +194,8 @@ impl World {
                 unreachable_since: Some(0),
                 cut_until: None,
                 drop_next: false,
+                lose_next: false,
+                lost: None,
                 away_max_ms: 0,
                 unnoticed_drop: false,
                 performed: BTreeSet::new(),
@@ -202,6 +219,7 @@ impl World {
             unwitnessed_regrants: 0,
             crash: None,
             restarts: 0,
+            resent: 0,
             failed: None,
             next_master_beat_ms: 0,
         };
@@ -233,6 +251,8 @@ impl World {
         r.proc = Some(Proc::new(&r.id, session.clone(), r.slot, self.hash));
         r.cut_until = None;
         r.drop_next = false;
+        r.lose_next = false;
+        r.lost = None;
         r.unnoticed_drop = false;
         r.next_beat_ms = self.now_ms;
         let id = r.id.clone();
@@ -257,14 +277,20 @@ impl World {
 
     /// Robot `i`'s link to the master is cut for `ms`: nothing it sends arrives (its
     /// token stays: the cut is shorter than a session's lease). What the master
-    /// says still reaches it: a decision lost on its way is never told again (the
-    /// protocol has no way to), which no master could make up for.
+    /// says still reaches it (a decision lost on its way is [`World::lose_next`]).
     pub fn cut(&mut self, i: usize, ms: u64) {
         let r = &mut self.robots[i];
         if r.reachable() {
             r.cut_until = Some(self.now_ms + ms);
             r.unreachable_since.get_or_insert(self.now_ms);
         }
+    }
+
+    /// The next decision the master publishes is lost on its way to robot `i`,
+    /// whose session survives: its heartbeats show it lacking, and the master
+    /// sends it again.
+    pub fn lose_next(&mut self, i: usize) {
+        self.robots[i].lose_next = true;
     }
 
     /// The next report robot `i` sends is lost.
@@ -313,6 +339,10 @@ impl World {
         // Reports on their way to the dead master are lost, and the new master
         // has heard from nobody yet.
         for r in &mut self.robots {
+            // A decision of the dead master lost on its way is not the next
+            // master's to send again: it resynchronises the robots from its
+            // journal (the run's end is still checked).
+            r.lost = None;
             if let Some(p) = r.proc.as_mut() {
                 p.take_reports();
             }
@@ -407,6 +437,10 @@ impl World {
                 let mut heard = Vec::new();
                 for (i, r) in self.robots.iter_mut().enumerate() {
                     let Some(p) = r.proc.as_mut() else { continue };
+                    if std::mem::take(&mut r.lose_next) {
+                        r.lost.get_or_insert((d.seq, self.now_ms));
+                        continue;
+                    }
                     if let Err(why) = p.on_decision(&d) {
                         panic!("(a) {why}: {d:?}");
                     }
@@ -419,6 +453,24 @@ impl World {
                     self.heard_by.insert(d.seq, heard);
                 }
                 self.published.push(d);
+            }
+            Effect::Resend(d) => {
+                assert!(
+                    self.published.contains(&d),
+                    "(a) only a decision published is sent again: {d:?}"
+                );
+                self.resent += 1;
+                for (i, r) in self.robots.iter_mut().enumerate() {
+                    let Some(p) = r.proc.as_mut() else { continue };
+                    if let Err(why) = p.on_decision(&d) {
+                        panic!("(a) {why}, sent again: {d:?}");
+                    }
+                    if let Some(heard) = self.heard_by.get_mut(&d.seq)
+                        && !heard.iter().any(|(_, s)| *s == p.session)
+                    {
+                        heard.push((i, p.session.clone()));
+                    }
+                }
             }
             Effect::LogRefusals(_) => {}
         }
@@ -442,9 +494,28 @@ impl World {
                 let Some(p) = r.proc.as_mut() else { continue };
                 p.on_time(self.now_ms);
                 let moved = p.run(DT_MS);
+                let mut late = None;
+                if let Some((seq, since)) = r.lost {
+                    if p.decision_seq() >= seq {
+                        r.lost = None;
+                    } else if !reachable || p.incarnation == 0 {
+                        // Cut off, or not admitted (its heartbeats say nothing to
+                        // the master): the wait counts from when it is heard.
+                        r.lost = Some((seq, self.now_ms));
+                    } else if self.now_ms - since > LOST_NOTICED_MS {
+                        late = Some((seq, self.now_ms - since));
+                    }
+                }
                 let beat = (self.now_ms >= r.next_beat_ms).then(|| p.heartbeat());
                 if beat.is_some() {
                     r.next_beat_ms = self.now_ms + BEAT_MS;
+                }
+                if let Some((seq, ms)) = late {
+                    panic!(
+                        "(f) {} still lacks decision {seq}, lost on its way {ms} ms ago: the master did not send it again\n{}",
+                        self.robots[i].id,
+                        self.story()
+                    );
                 }
                 if let Some(m) = moved {
                     self.check_moved(i, m);
