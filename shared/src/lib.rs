@@ -18,7 +18,7 @@
 //! | [`task`] | a classified task's vocabulary: styles, bimanual classes, grasps, roles, units |
 //! | [`program`] | the fleet program IR: state machines, synchronisation, the coordination net, its verification, PNML, its hash |
 //! | [`codec`] | the one binary codec (bincode 2), used by the program and the protocol |
-//! | [`protocol`] | the fleet protocol by direction (`master_to_agent`, `agent_to_master`), one encode/decode |
+//! | [`protocol`] | the fleet protocol by direction (`master_to_agent`, `agent_to_master`), one encode/decode, the order agents take decisions in (`in_order`) |
 //! | [`journal`] | the master's journal records and their file (length-prefixed, checksummed) |
 //! | [`keys`] | every zenoh key and iceoryx2 service name |
 //! | [`runtime`] | typed runtime settings: loss policy, clock mode, signals, fault targets, deadlines and their defaults |

@@ -136,7 +136,8 @@ pub struct Heartbeat {
     pub robot: String,
     /// Incarnation, as issued by the master (0 until admitted).
     pub incarnation: u64,
-    /// Latest decision seen.
+    /// Latest decision taken, in the master's order (those after a gap wait for
+    /// the missing ones: the master sends them again when this stays behind).
     pub decision_seq: u64,
     /// Latest tick seen.
     pub tick: u64,

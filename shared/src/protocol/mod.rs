@@ -1,4 +1,5 @@
-//! The fleet protocol between the master and the agents, by direction, with one codec.
+//! The fleet protocol between the master and the agents, by direction, with one codec;
+//! [`in_order`]: which of a master's decisions an agent takes, in which order.
 
 pub mod agent_to_master;
 pub mod codec;
