@@ -165,6 +165,7 @@ impl Fleet {
                 robot: c.robot().to_string(),
                 incarnation: c.incarnation(),
                 decision_seq: c.decision_seq(),
+                lacking: c.lacking(),
                 tick,
                 holding: c.holding(now),
                 refused: c.refused(),

@@ -29,11 +29,10 @@ pub struct RobotInfo {
     pub holding: bool,
     /// Latest decision it has taken (its heartbeats say).
     pub decision_seq: u64,
-    /// The master's latest decision when its previous heartbeat came: decisions
-    /// up to it have had a heartbeat's time to arrive.
-    pub owed_seq: u64,
-    /// Decisions sent again because its heartbeats showed them lost on the way.
+    /// Decisions sent again because its heartbeats said it lacked them.
     pub resent: u64,
+    /// When decisions were last sent again for it.
+    pub resent_at: Option<Instant>,
     /// What its agent says it has refused (from its heartbeats).
     pub refused: manyhands_shared::protocol::RefusedCounts,
     /// Whether its agent has witnessed to this master (a heartbeat carrying the

@@ -39,8 +39,10 @@ pub struct Shared {
     pub program: std::sync::Mutex<Option<ProgramHash>>,
     /// The incarnation the master issued (0 until admitted).
     pub incarnation: AtomicU64,
-    /// Latest decision seen.
+    /// Latest decision taken, in the master's order.
     pub decision_seq: AtomicU64,
+    /// Whether the control knows it lacks decisions (`Control::lacking`).
+    pub lacking: AtomicBool,
     /// Latest tick seen.
     pub tick: AtomicU64,
     /// Whether the robot is held.
@@ -253,6 +255,7 @@ fn spawn_heartbeat(
                         robot: robot.clone(),
                         incarnation: shared.incarnation.load(Ordering::Relaxed),
                         decision_seq: shared.decision_seq.load(Ordering::Relaxed),
+                        lacking: shared.lacking.load(Ordering::Relaxed),
                         tick: shared.tick.load(Ordering::Relaxed),
                         holding: shared.holding.load(Ordering::Relaxed),
                         refused: shared.refused.lock().map(|r| *r).unwrap_or_default(),

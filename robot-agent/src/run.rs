@@ -143,6 +143,7 @@ pub fn run(
         shared
             .decision_seq
             .store(control.decision_seq(), Ordering::Relaxed);
+        shared.lacking.store(control.lacking(), Ordering::Relaxed);
         shared
             .incarnation
             .store(control.incarnation(), Ordering::Relaxed);

@@ -280,6 +280,7 @@ fn forge_for_the_master(s: &Session, keys: &FleetKeys, hash: ProgramHash, lift1:
         robot: "lift-2".into(),
         incarnation: 1,
         decision_seq: 0,
+        lacking: false,
         tick: 0,
         holding: true,
         refused: RefusedCounts::default(),

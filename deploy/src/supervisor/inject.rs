@@ -19,6 +19,10 @@ use super::Supervisor;
 use super::faults::{Due, nix_signal};
 use crate::manifest::FaultSpec;
 
+/// How long the supervisor waits for the master's decisions to be watched before
+/// it starts the agents, when a fault waits for a state.
+const WATCH_BEFORE_AGENTS: Duration = Duration::from_secs(20);
+
 impl Supervisor {
     /// Opens the zenoh session that watches decisions, once the master listens.
     pub(super) fn watch_decisions(&mut self) {
@@ -69,6 +73,32 @@ impl Supervisor {
             .is_ok();
         if ok {
             self.decisions = Some((session, rx));
+        }
+    }
+
+    /// Before the agents start: waits (at most [`WATCH_BEFORE_AGENTS`]) until the
+    /// decisions are watched, when a fault waits for a state. A master that never
+    /// listens is found out by the run itself; the fault then fires when its
+    /// state is seen, if it is.
+    pub(super) fn watch_before_agents(&mut self) {
+        let deadline = Instant::now() + WATCH_BEFORE_AGENTS;
+        while self.faults.wants_states() && self.decisions.is_none() && Instant::now() < deadline {
+            self.watch_tried = None;
+            self.watch_decisions();
+            if self.decisions.is_none() {
+                // The master is still starting (or already gone).
+                let master = self.index("master");
+                if master
+                    .and_then(|i| self.procs[i].proc.as_mut())
+                    .is_none_or(|p| p.poll().is_some())
+                {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
+        if self.faults.wants_states() && self.decisions.is_none() {
+            tracing::warn!(waited = ?WATCH_BEFORE_AGENTS, "the master's decisions are not watched yet: a fault in a state may miss it");
         }
     }
 

@@ -205,7 +205,15 @@ impl Supervisor {
             sampled_at: Instant::now(),
             plan,
         };
-        for i in 0..s.procs.len() {
+        // The world and the master first (`procs` begins with them); a fault that
+        // waits for a state watches the master's decisions before any agent
+        // starts, so a run fast enough to reach that state before a late watcher
+        // connected cannot miss it.
+        for i in 0..2 {
+            s.procs[i].spawn(&s.plan.dir, &s.env)?;
+        }
+        s.watch_before_agents();
+        for i in 2..s.procs.len() {
             s.procs[i].spawn(&s.plan.dir, &s.env)?;
         }
         s.started = Instant::now();

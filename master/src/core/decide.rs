@@ -25,7 +25,7 @@ impl Core {
         if self.recent.len() == super::RESEND_KEPT {
             self.recent.pop_front();
         }
-        self.recent.push_back(d.clone());
+        self.recent.push_back((d.clone(), None));
         let run = self.settings.fleet.as_str();
         tracing::info!(run, seq = d.seq, kind = decision_name(&d.kind), args = %decision_args(&d.kind), "decision");
         if let DecisionKind::Authorize(list) = &d.kind {

@@ -114,13 +114,9 @@ impl Core {
             self.refuse(key, reason, at);
             return;
         }
-        // Decisions out a heartbeat ago that the agent has still not taken, and it
-        // took nothing since its last heartbeat: they were lost on the way (an
-        // agent takes decisions in order, and holds those after a gap).
-        let lacking = r.last_heartbeat.is_some()
-            && h.decision_seq == r.decision_seq
-            && h.decision_seq < r.owed_seq;
-        r.owed_seq = self.seq;
+        // The agent knows it lacks decisions (it holds some after a gap, or a
+        // beat counted one it never got): they were lost on the way.
+        let lacking = h.lacking;
         r.last_heartbeat = Some(at);
         r.holding = h.holding;
         r.decision_seq = h.decision_seq;
@@ -135,7 +131,7 @@ impl Core {
             }
         }
         if lacking {
-            self.resend(&h.robot, h.decision_seq);
+            self.resend(&h.robot, h.decision_seq, at);
         }
         let Some(r) = self.registry.robots.get_mut(&h.robot) else {
             return;
@@ -542,6 +538,17 @@ impl Core {
             || d.seq >= self.first_seq
         {
             self.refuse(key, Reason::Unsealed, at);
+            return;
+        }
+        // Granted again already (its only witness was cut off until after the
+        // gathering, the others lost it on its way): nothing to adopt, and the
+        // journal keeps one authorization of each state.
+        if list
+            .iter()
+            .all(|a| self.coord.active(a.slot) == Some(a.state) || self.coord.past(a.slot, a.state))
+        {
+            self.adopted.insert(d.seq);
+            tracing::info!(run = %self.settings.fleet, seq = d.seq, args = %super::decide::decision_args(&d.kind), "a witnessed authorization granted again since: nothing to adopt");
             return;
         }
         // On a copy first: all of it fits the net, or none of it is taken.

@@ -112,10 +112,12 @@ pub struct Settings {
 pub const SEQ_GAP_ON_RESUME: u64 = 1 << 20;
 
 /// How many of its latest decisions a master keeps to send again.
-pub const RESEND_KEPT: usize = 1024;
+pub const RESEND_KEPT: usize = 4096;
 /// How many decisions a master sends again at once to a robot whose heartbeat
-/// shows it lacks decisions that were out a heartbeat before: the agent holds what
-/// came after the gap and takes it all once the missing ones come.
+/// says it lacks decisions: the agent holds what came after the gap and takes it
+/// all once the missing ones come. A robot is sent decisions again at most once
+/// per beat period, and a decision at most once per beat period for all of them
+/// (every agent hears it).
 pub const RESEND_AT_ONCE: usize = 32;
 
 /// How often refused messages are summarised in the log.
@@ -162,8 +164,8 @@ pub struct Core {
     /// held are known from `journal_heads`).
     adopted: std::collections::BTreeSet<u64>,
     /// This master's latest decisions, oldest first, to send again (at most
-    /// [`RESEND_KEPT`]).
-    recent: std::collections::VecDeque<Decision>,
+    /// [`RESEND_KEPT`]), each with when it was last sent again.
+    recent: std::collections::VecDeque<(Decision, Option<Instant>)>,
     effects: Vec<Effect>,
 }
 

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use manyhands_shared::journal::{Entry, Event};
 use manyhands_shared::program::{FleetProgram, ProgramHash};
-use manyhands_shared::protocol::{DecisionKind, Report, ReportKind};
+use manyhands_shared::protocol::{Decision, DecisionKind, Report, ReportKind};
 
 use super::facts::Facts;
 use super::{Core, Effect, Phase, SEQ_GAP_ON_RESUME, Settings};
@@ -119,10 +119,7 @@ impl Core {
             }
             Event::Decision(d) => {
                 self.seq = self.seq.max(d.seq);
-                match self.journal_heads.iter_mut().find(|(e, _)| *e == d.epoch) {
-                    Some((_, last)) => *last = (*last).max(d.seq),
-                    None => self.journal_heads.push((d.epoch, d.seq)),
-                }
+                self.replay_head(d, r.prior_epoch);
                 r.masters = 1;
                 match &d.kind {
                     DecisionKind::Admit {
@@ -297,6 +294,35 @@ impl Core {
                         .push(Effect::Journal(Event::Fired { transition: t }));
                 }
             }
+        }
+    }
+}
+
+impl Core {
+    /// Moves the journal's head of `d`'s master (what a beat says the journal
+    /// holds of it) past `d`, read in a master of epoch `section`'s part of the
+    /// journal. A master's own decisions come in order, each past the last. One of
+    /// an earlier master, adopted from a witness, moves the head only if it is the
+    /// next after it: witnesses may come out of order (an agent that lost one on
+    /// its way witnesses those after it), and a head past a hole would tell the
+    /// agents not to witness the decision missing. One past a hole is known, so
+    /// its witnesses are not adopted twice; it moves the head once the hole is
+    /// filled.
+    fn replay_head(&mut self, d: &Decision, section: u32) {
+        let own = d.epoch >= section;
+        let head = self.journal_heads.iter_mut().find(|(e, _)| *e == d.epoch);
+        match head {
+            None => self.journal_heads.push((d.epoch, d.seq)),
+            Some((_, last)) if own || d.seq == *last + 1 => {
+                *last = (*last).max(d.seq);
+                while self.adopted.remove(&(*last + 1)) {
+                    *last += 1;
+                }
+            }
+            Some((_, last)) if d.seq > *last => {
+                self.adopted.insert(d.seq);
+            }
+            Some(_) => {}
         }
     }
 }

@@ -2,55 +2,78 @@
 //!
 //! Zenoh delivers in order or not at all: a decision is lost when a link is cut
 //! and comes back within the session's lease, or when a congested link drops it.
-//! An agent takes a master's decisions in order ([`InOrder`]) and holds those
-//! that come after a gap, so its heartbeat's `decision_seq` stays at the last one
-//! before the gap. A heartbeat that shows a robot still lacking decisions that
-//! were out when its previous heartbeat came, with nothing taken since, has lost
-//! them: the master sends them again, the first [`RESEND_AT_ONCE`] after the last
-//! one taken, sealed as they were. Every agent hears them; those that have them
-//! know them as duplicates.
+//! An agent takes a master's decisions in order ([`InOrder`]): it holds those that
+//! come after a gap, and a master's beat, published after the decisions it counts,
+//! tells it of a lost one with nothing after it. Either way its heartbeat says it
+//! is `lacking`, and its robot holds. The master then sends again, sealed as they
+//! were, the first [`RESEND_AT_ONCE`] of its decisions after the last one the
+//! agent took — at most once per beat period for a robot, and each decision at
+//! most once per beat period for all of them: every agent hears them, and those
+//! that have them know them as duplicates.
+//!
+//! A gap older than the [`RESEND_KEPT`](super::RESEND_KEPT) decisions kept is not
+//! filled: the robot holds until it is lost (its heartbeats stop) and an agent
+//! restarts, or until a master restarts.
 //!
 //! [`InOrder`]: manyhands_shared::protocol::InOrder
+
+use std::time::Instant;
 
 use super::{Core, Effect, RESEND_AT_ONCE};
 
 impl Core {
-    /// Sends again to `robot` the decisions of this master after `taken`, the last
-    /// one its heartbeat says it took.
-    pub(crate) fn resend(&mut self, robot: &str, taken: u64) {
-        let missing: Vec<_> = self
-            .recent
-            .iter()
-            .filter(|d| d.seq > taken)
-            .take(RESEND_AT_ONCE)
-            .cloned()
-            .collect();
-        let Some(first) = missing.first() else {
+    /// Sends again, for `robot`, the decisions of this master after `taken`, the
+    /// last one its heartbeat (arrived at `at`) says it took.
+    pub(crate) fn resend(&mut self, robot: &str, taken: u64, at: Instant) {
+        let period = self.settings.deadlines.beat_period();
+        let recently =
+            |t: Option<Instant>| t.is_some_and(|t| at.saturating_duration_since(t) < period);
+        let Some(r) = self.registry.robots.get_mut(robot) else {
             return;
         };
+        if recently(r.resent_at) {
+            return;
+        }
+        let mut missing = Vec::new();
+        let mut first = None;
+        for (d, sent_at) in self.recent.iter_mut().filter(|(d, _)| d.seq > taken) {
+            first.get_or_insert(d.seq);
+            if missing.len() == RESEND_AT_ONCE {
+                break;
+            }
+            if !recently(*sent_at) {
+                *sent_at = Some(at);
+                missing.push(d.clone());
+            }
+        }
         let run = self.settings.fleet.as_str();
-        if first.seq > taken + 1 && taken + 1 >= self.first_seq {
-            // Older than the decisions kept: the agent holds what came after, and
-            // no decision will close its gap; only its loss and recovery will.
+        let Some(first) = first else {
+            return;
+        };
+        // The first one it lacks: the next after `taken`, or this master's first
+        // if it took none of them.
+        if first > (taken + 1).max(self.first_seq) {
             tracing::warn!(
                 run,
                 robot,
                 taken,
-                kept_from = first.seq,
+                kept_from = first,
                 "a robot lacks decisions older than those kept to send again"
             );
         }
+        if missing.is_empty() {
+            return;
+        }
+        r.resent_at = Some(at);
+        r.resent += missing.len() as u64;
         tracing::warn!(
             run,
             robot,
             taken,
-            from = first.seq,
+            from = missing[0].seq,
             n = missing.len(),
-            "a robot lacks decisions that were out a heartbeat ago: sending them again"
+            "a robot lacks decisions: sending them again"
         );
-        if let Some(r) = self.registry.robots.get_mut(robot) {
-            r.resent += missing.len() as u64;
-        }
         self.effects.extend(missing.into_iter().map(Effect::Resend));
     }
 }

@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use manyhands_shared::protocol::{
-    Decision, DecisionKind, Heard, MasterBeat, ReportKind, StepBaseline, WITNESS_KEPT, Witness,
+    Decision, DecisionKind, Heard, MasterBeat, ReportKind, StepBaseline, Witness, keep_witness,
 };
 
 use super::Control;
@@ -41,7 +41,11 @@ impl Control {
                 self.beat_master = Some(b.clone());
             }
             // A new master's decisions wait for its beat (its first number).
-            for d in self.order.on_beat(b.epoch, b.first_seq).unwrap_or_default() {
+            for d in self
+                .order
+                .on_beat(b.epoch, b.first_seq, b.seq)
+                .unwrap_or_default()
+            {
                 self.take(d);
             }
         }
@@ -73,12 +77,17 @@ impl Control {
             return;
         }
         let after = self.order.seq();
+        // An authorization held after a gap is witnessed too: its master issued it.
+        let witnessed = matches!(d.kind, DecisionKind::Authorize(_)).then(|| d.clone());
         match self.order.hear(d, self.incarnation != 0) {
             Heard::Stale => self.refused.stale += 1,
             Heard::Duplicate | Heard::Past => {}
             Heard::Held => {
                 self.last_master = Some(now);
                 self.master_alive = true;
+                if let Some(d) = &witnessed {
+                    keep_witness(&mut self.kept, d);
+                }
                 if self.order.held() == 1 {
                     tracing::warn!(robot = %self.who.robot, after, "a gap in the master's decisions: holding the later ones until the missing come again");
                 }
@@ -101,12 +110,7 @@ impl Control {
         {
             self.awaiting = None;
         }
-        if matches!(d.kind, DecisionKind::Authorize(_)) {
-            if self.kept.len() == WITNESS_KEPT {
-                self.kept.pop_front();
-            }
-            self.kept.push_back(d.clone());
-        }
+        keep_witness(&mut self.kept, &d);
         match d.kind {
             DecisionKind::Start => self.ready = true,
             DecisionKind::Admit {

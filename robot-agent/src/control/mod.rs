@@ -200,7 +200,7 @@ impl Control {
         self.reported_holding = holding;
         let reason = match (holding, self.held, self.master_ok(now)) {
             (false, _, _) => String::new(),
-            (true, false, true) if self.order.held() > 0 => "decisions missing".to_string(),
+            (true, false, true) if self.order.lacking() => "decisions missing".to_string(),
             (true, true, _) => "master hold".to_string(),
             (true, false, false) => "master lost".to_string(),
             (true, false, true) => "not ready".to_string(),
@@ -220,7 +220,7 @@ impl Control {
     /// next tick (which a slow or waiting world may not send for a while). Call
     /// this on every turn of the loop.
     pub fn on_time(&mut self, now: Instant) {
-        if self.ready && !self.reported_holding && (!self.master_ok(now) || self.order.held() > 0) {
+        if self.ready && !self.reported_holding && (!self.master_ok(now) || self.order.lacking()) {
             self.note_holding(true, now);
         }
         if self.incarnation == 0
@@ -229,10 +229,12 @@ impl Control {
                 .is_none_or(|t| now.saturating_duration_since(t) >= JOIN_REPEAT)
         {
             self.last_joined = Some(now);
-            // `Joined` is numbered like every report, but not kept to send again:
-            // the master answers it, or it comes again.
+            // `Joined` is numbered like every report and kept like them: the
+            // master answers it, or it comes again — and one lost while the
+            // admission was on its way would leave a gap in the numbers for ever,
+            // so a resync sends it again with the rest.
             self.report_seq += 1;
-            self.outbox.push(Report {
+            let r = Report {
                 program: self.hash,
                 robot: self.who.robot.clone(),
                 incarnation: 0,
@@ -245,7 +247,12 @@ impl Control {
                     slot: self.slot,
                     session: self.who.session.clone(),
                 },
-            });
+            };
+            if self.sent.len() == REPORTS_KEPT {
+                self.sent.pop_front();
+            }
+            self.sent.push_back(r.clone());
+            self.outbox.push(r);
         }
     }
 
@@ -261,11 +268,12 @@ impl Control {
     /// A robot catching up with a slot (a spare replaying a lost robot's approach
     /// and grasp) moves while the master holds the rest of the fleet: the hold is
     /// for it, unless the master stopped its catch-up too. A robot whose agent
-    /// knows it lacks decisions (it heard one after a gap) holds until they come:
-    /// the missing one may be a hold.
+    /// knows it lacks decisions (one came after a gap, or the master's beat
+    /// counts one not taken) holds until they come: the missing one may be a
+    /// hold.
     pub fn holding(&self, now: Instant) -> bool {
         let catching_up = !self.hold_catch_up && self.active.as_ref().is_some_and(|a| a.catch_up);
-        !self.ready || (self.held && !catching_up) || !self.master_ok(now) || self.order.held() > 0
+        !self.ready || (self.held && !catching_up) || !self.master_ok(now) || self.order.lacking()
     }
 
     fn begin(&mut self, slot: u16, state: u16, delay_ms: u32, catch_up: bool) {
@@ -443,6 +451,13 @@ impl Control {
     /// How many decisions wait for missing ones before them.
     pub fn decisions_held(&self) -> usize {
         self.order.held()
+    }
+
+    /// Whether it knows it lacks decisions (held after a gap, or announced by
+    /// the master's beat and not taken): its robot holds, and its heartbeat says
+    /// so, for the master to send them again.
+    pub fn lacking(&self) -> bool {
+        self.order.lacking()
     }
     /// The incarnation issued (0 until admitted).
     pub fn incarnation(&self) -> u64 {

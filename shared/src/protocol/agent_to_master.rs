@@ -139,6 +139,10 @@ pub struct Heartbeat {
     /// Latest decision taken, in the master's order (those after a gap wait for
     /// the missing ones: the master sends them again when this stays behind).
     pub decision_seq: u64,
+    /// Whether the agent knows it lacks decisions: it holds some that came after
+    /// a gap, or its master's beat announced one it has not taken. The master
+    /// sends again what follows `decision_seq`.
+    pub lacking: bool,
     /// Latest tick seen.
     pub tick: u64,
     /// Whether the agent is holding its robot.
@@ -167,6 +171,21 @@ pub struct Witness {
 /// How many authorizations an agent keeps as witnesses: far more than a master
 /// publishes between two syncs of its journal.
 pub const WITNESS_KEPT: usize = 64;
+
+/// Keeps authorization `d` among an agent's witnesses `kept` (oldest first, at
+/// most [`WITNESS_KEPT`]), once: an authorization taken, or heard and held after
+/// a gap — either way a decision its master issued. Other decisions are not kept.
+pub fn keep_witness(kept: &mut std::collections::VecDeque<super::Decision>, d: &super::Decision) {
+    if !matches!(d.kind, super::DecisionKind::Authorize(_))
+        || kept.iter().any(|k| k.epoch == d.epoch && k.seq == d.seq)
+    {
+        return;
+    }
+    if kept.len() == WITNESS_KEPT {
+        kept.pop_front();
+    }
+    kept.push_back(d.clone());
+}
 
 impl Witness {
     /// What an agent that kept `kept` (oldest first) witnesses to the master of

@@ -27,9 +27,11 @@ pub const SEQ_SLACK: u64 = 1 << 21;
 /// How many master incarnations a decision may jump at once.
 pub const MAX_EPOCH_JUMP: u32 = 16;
 /// How many decisions past a gap an agent holds for the missing ones; more are
-/// dropped (the master sends them again too, after the missing ones).
+/// dropped (the master sends them again after the missing ones, while it keeps
+/// them).
 pub const EARLY_KEPT: usize = 1024;
-/// How many decisions taken an agent remembers, to know one heard again.
+/// How many decisions taken an agent remembers, to know one heard again; one
+/// of the current master numbered below them is past, whatever it is.
 pub const TAKEN_KEPT: usize = 256;
 
 /// What became of a decision heard.
@@ -61,6 +63,9 @@ pub struct InOrder {
     epoch_first: u64,
     /// The newest master a beat was heard from, and its first decision number.
     beat_first: Option<(u32, u64)>,
+    /// The latest decision number a beat of the current master (or a newer one)
+    /// announced.
+    announced: u64,
     /// Decisions that came after a gap (or from a new master whose first number
     /// is not known yet).
     early: BTreeMap<u64, Decision>,
@@ -82,6 +87,14 @@ impl InOrder {
     /// How many decisions are held after a gap.
     pub fn held(&self) -> usize {
         self.early.len()
+    }
+
+    /// Whether decisions are known to be missing: some are held after a gap, or
+    /// a beat announced one not taken. A master publishes a decision before the
+    /// beat that counts it, on the same link, so a beat ahead of the decisions
+    /// taken means one was lost on its way.
+    pub fn lacking(&self) -> bool {
+        !self.early.is_empty() || self.announced > self.seq
     }
 
     /// Whether a decision numbered `seq` by master incarnation `epoch` is one a
@@ -109,9 +122,13 @@ impl InOrder {
     /// the admission.
     pub fn hear(&mut self, d: Decision, admitted: bool) -> Heard {
         if !self.is_new(&d) {
+            let oldest_kept = match self.taken.front() {
+                Some(&(seq, _)) if self.taken.len() == TAKEN_KEPT => seq,
+                _ => 0,
+            };
             return if self.taken.contains(&(d.seq, d.seal)) {
                 Heard::Duplicate
-            } else if d.epoch == self.epoch && d.seq < self.epoch_first {
+            } else if d.epoch == self.epoch && (d.seq < self.epoch_first || d.seq < oldest_kept) {
                 Heard::Past
             } else {
                 Heard::Stale
@@ -132,9 +149,12 @@ impl InOrder {
     }
 
     /// A master's beat: master incarnation `epoch`, whose first decision is
-    /// numbered `first_seq`. A new master's decisions wait for it; those held
-    /// that it shows complete are taken (None: nothing to take).
-    pub fn on_beat(&mut self, epoch: u32, first_seq: u64) -> Option<Vec<Decision>> {
+    /// numbered `first_seq` and latest `seq`. A new master's decisions wait for
+    /// it; those held that it shows complete are taken (None: nothing to take).
+    pub fn on_beat(&mut self, epoch: u32, first_seq: u64, seq: u64) -> Option<Vec<Decision>> {
+        if epoch >= self.epoch {
+            self.announced = self.announced.max(seq);
+        }
         if self.beat_first.is_some_and(|(e, _)| e >= epoch) {
             return None;
         }
@@ -252,7 +272,7 @@ mod tests {
     fn a_new_master_waits_for_its_beat_then_ends_what_the_old_one_left_held() {
         let mut o = InOrder::default();
         o.hear_admitted(d(1, 1, DecisionKind::Start));
-        o.on_beat(1, 1);
+        o.on_beat(1, 1, 1);
         assert_eq!(o.hear_admitted(d(1, 3, DecisionKind::Ack)), Heard::Held);
         let first = 3 + (1 << 20);
         // Its first decision: held until its beat says it is the first.
@@ -261,14 +281,20 @@ mod tests {
             Heard::Held
         );
         assert_eq!(o.held(), 2);
-        let taken = o.on_beat(2, first).expect("taken once the beat came");
+        let taken = o
+            .on_beat(2, first, first)
+            .expect("taken once the beat came");
         assert_eq!(taken.iter().map(|d| d.seq).collect::<Vec<_>>(), [first]);
         assert_eq!(
             (o.seq(), o.epoch(), o.held()),
             (first, 2, 0),
             "the old master's held are over"
         );
-        assert_eq!(o.on_beat(2, first), None, "a beat again changes nothing");
+        assert_eq!(
+            o.on_beat(2, first, first),
+            None,
+            "a beat again changes nothing"
+        );
         // Its numbers run on without gaps.
         assert_eq!(
             o.hear_admitted(d(2, first + 2, DecisionKind::Ack)),
@@ -282,7 +308,8 @@ mod tests {
         o.hear_admitted(d(1, 5, DecisionKind::Start));
         let first = 6 + (1 << 20);
         // Its opening hold is lost; its beat comes, then its second decision.
-        assert_eq!(o.on_beat(2, first), None);
+        assert_eq!(o.on_beat(2, first, first), None);
+        assert!(o.lacking(), "the beat announced a decision not taken");
         assert_eq!(
             o.hear_admitted(d(2, first + 1, DecisionKind::Ack)),
             Heard::Held
@@ -297,6 +324,38 @@ mod tests {
             seqs(&o.hear_admitted(d(2, first, DecisionKind::Hold { reason: "r".into() }))),
             [first, first + 1]
         );
+        assert!(!o.lacking());
+    }
+
+    #[test]
+    fn a_lost_decision_with_nothing_after_it_is_known_from_the_beat() {
+        let mut o = InOrder::default();
+        o.hear_admitted(d(1, 1, DecisionKind::Start));
+        o.on_beat(1, 1, 1);
+        assert!(!o.lacking());
+        // Decision 2 is lost; the next beat counts it.
+        o.on_beat(1, 1, 2);
+        assert!(o.lacking());
+        assert_eq!(seqs(&o.hear_admitted(d(1, 2, DecisionKind::Ack))), [2]);
+        assert!(!o.lacking());
+    }
+
+    #[test]
+    fn one_below_the_decisions_remembered_is_past() {
+        let mut o = InOrder::default();
+        for n in 1..=(TAKEN_KEPT as u64 + 10) {
+            o.hear_admitted(d(1, n, DecisionKind::Ack));
+        }
+        let mut old = d(1, 3, DecisionKind::Ack);
+        old.seal = [0xee; 16];
+        assert_eq!(
+            o.hear_admitted(old),
+            Heard::Past,
+            "sent again for an agent far behind"
+        );
+        let mut recent = d(1, TAKEN_KEPT as u64 + 5, DecisionKind::Ack);
+        recent.seal = [0xee; 16];
+        assert_eq!(o.hear_admitted(recent), Heard::Stale);
     }
 
     #[test]

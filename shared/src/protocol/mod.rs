@@ -6,7 +6,9 @@ pub mod codec;
 pub mod in_order;
 pub mod master_to_agent;
 
-pub use agent_to_master::{Heartbeat, RefusedCounts, Report, ReportKind, WITNESS_KEPT, Witness};
+pub use agent_to_master::{
+    Heartbeat, RefusedCounts, Report, ReportKind, WITNESS_KEPT, Witness, keep_witness,
+};
 pub use codec::{Kind, Message, PROTOCOL_VERSION, WireError, decode, encode};
 pub use in_order::{Heard, InOrder};
 pub use master_to_agent::{

@@ -115,6 +115,7 @@ enum Inbound {
 struct Shared {
     incarnation: AtomicU64,
     decision_seq: AtomicU64,
+    lacking: AtomicBool,
     tick: AtomicU64,
     holding: AtomicBool,
     refused: Mutex<RefusedCounts>,
@@ -247,6 +248,7 @@ fn heartbeats(
                         robot: robot.clone(),
                         incarnation: s.incarnation.load(Ordering::Relaxed),
                         decision_seq: s.decision_seq.load(Ordering::Relaxed),
+                        lacking: s.lacking.load(Ordering::Relaxed),
                         tick: s.tick.load(Ordering::Relaxed),
                         holding: s.holding.load(Ordering::Relaxed),
                         refused: s.refused.lock().map(|r| *r).unwrap_or_default(),
@@ -310,6 +312,7 @@ fn run(
                 .store(r.control.incarnation(), Ordering::Relaxed);
             s.decision_seq
                 .store(r.control.decision_seq(), Ordering::Relaxed);
+            s.lacking.store(r.control.lacking(), Ordering::Relaxed);
             s.tick.store(tick, Ordering::Relaxed);
             s.holding.store(r.control.holding(now), Ordering::Relaxed);
             if let Ok(mut x) = s.refused.lock() {

@@ -12,7 +12,7 @@ use std::collections::VecDeque;
 use manyhands_shared::program::ProgramHash;
 use manyhands_shared::protocol::{
     Decision, DecisionKind, Heard, Heartbeat, InOrder, MasterBeat, RefusedCounts, Report,
-    ReportKind, StepBaseline, WITNESS_KEPT, Witness,
+    ReportKind, StepBaseline, Witness, keep_witness,
 };
 
 /// How long every state of the test program takes, ms of working time.
@@ -142,9 +142,10 @@ impl Proc {
                 .is_none_or(|t| now_ms.saturating_sub(t) >= JOIN_REPEAT_MS)
         {
             self.last_joined_ms = Some(now_ms);
-            // Numbered like every report, never sent again.
+            // Numbered like every report, and kept like them: a resync sends it
+            // again if it was lost (its number would leave a gap for ever).
             self.report_seq += 1;
-            self.outbox.push(Report {
+            let r = Report {
                 program: self.hash,
                 robot: self.robot.clone(),
                 incarnation: 0,
@@ -157,7 +158,9 @@ impl Proc {
                     slot: self.joined_slot,
                     session: self.session.clone(),
                 },
-            });
+            };
+            self.sent.push(r.clone());
+            self.outbox.push(r);
         }
     }
 
@@ -173,6 +176,7 @@ impl Proc {
             robot: self.robot.clone(),
             incarnation: self.incarnation,
             decision_seq: self.order.seq(),
+            lacking: self.order.lacking(),
             tick: self.now_ms,
             holding: self.holding(),
             refused: RefusedCounts::default(),
@@ -191,7 +195,11 @@ impl Proc {
             if self.beat_master.as_ref().is_none_or(|m| b.epoch >= m.epoch) {
                 self.beat_master = Some(b.clone());
             }
-            for d in self.order.on_beat(b.epoch, b.first_seq).unwrap_or_default() {
+            for d in self
+                .order
+                .on_beat(b.epoch, b.first_seq, b.seq)
+                .unwrap_or_default()
+            {
                 self.take(&d);
             }
         }
@@ -205,7 +213,7 @@ impl Proc {
     /// Whether the robot holds now (a catch-up moves while the fleet holds).
     pub fn holding(&self) -> bool {
         let catching_up = !self.hold_catch_up && self.active.as_ref().is_some_and(|a| a.catch_up);
-        !self.ready || (self.held && !catching_up) || !self.master_ok() || self.order.held() > 0
+        !self.ready || (self.held && !catching_up) || !self.master_ok() || self.order.lacking()
     }
 
     /// A decision: refused (why) if stale or implausible, as the agent refuses it;
@@ -233,6 +241,7 @@ impl Proc {
             Heard::Duplicate | Heard::Past => Ok(()),
             Heard::Held => {
                 self.last_master_ms = Some(self.now_ms);
+                keep_witness(&mut self.kept, d);
                 Ok(())
             }
             Heard::Take(ds) => {
@@ -247,12 +256,7 @@ impl Proc {
 
     /// Acts on decision `d`, the next in the master's order.
     fn take(&mut self, d: &Decision) {
-        if matches!(d.kind, DecisionKind::Authorize(_)) {
-            if self.kept.len() == WITNESS_KEPT {
-                self.kept.pop_front();
-            }
-            self.kept.push_back(d.clone());
-        }
+        keep_witness(&mut self.kept, d);
         match &d.kind {
             DecisionKind::Start => self.ready = true,
             DecisionKind::Admit {

@@ -65,8 +65,11 @@ impl World {
     ///
     /// Authorized twice is allowed in one case only, the price of publishing an
     /// authorization before it is durable: the first never reached the disk, and
-    /// every agent process that heard it is dead — nobody is left to witness it
-    /// (the whole fleet and its master died within one sync of the journal).
+    /// every agent process that heard it admitted is dead or cut off — nobody is
+    /// left to witness it in time (the whole fleet and its master died within one
+    /// sync of the journal; or the others lost it on its way, and those that
+    /// heard it were cut off until after the next master stopped gathering, or not
+    /// admitted yet, their heartbeats saying nothing to a master).
     pub(super) fn check_published(&mut self, d: &Decision) {
         if let Some(last) = self.published.last() {
             assert!(
@@ -87,10 +90,9 @@ impl World {
                         .any(|e| matches!(e, Event::Decision(x) if x.seq == first));
                     let witness_alive = self.heard_by.get(&first).is_some_and(|hs| {
                         hs.iter().any(|(i, session)| {
-                            self.robots[*i]
-                                .proc
-                                .as_ref()
-                                .is_some_and(|p| p.session == *session)
+                            let r = &self.robots[*i];
+                            r.cut_until.is_none()
+                                && r.proc.as_ref().is_some_and(|p| p.session == *session)
                         })
                     });
                     assert!(
@@ -160,15 +162,15 @@ impl World {
         if m.finished {
             self.robots[i].performed.insert((m.slot, m.state));
         }
-        if m.catch_up {
+        // A robot that lost a decision on its way (a hold, perhaps) works on until
+        // it hears a later one or a beat, and the master sends it again within
+        // `LOST_NOTICED_MS` (checked as time passes).
+        if m.catch_up || self.robots[i].lost.is_some() {
             return;
         }
         let r = &self.robots[i];
         let rec = self.core.recovery();
-        // A robot that lost a decision on its way (a hold, perhaps) works on until
-        // the master sends it again, within `LOST_NOTICED_MS` (checked as time
-        // passes).
-        for (s, sr) in rec.slots().iter().enumerate().filter(|_| r.lost.is_none()) {
+        for (s, sr) in rec.slots().iter().enumerate() {
             assert!(
                 !sr.without_robot(),
                 "(d) {} works on slot {} state {} while slot {s} has no robot ({})",

@@ -202,3 +202,34 @@ fn the_random_faults_reach_restarts_recoveries_and_handovers() {
          authorization, {resent} completed with lost decisions sent again"
     );
 }
+
+/// A hang the random faults found, older than the decisions sent again (it hangs
+/// the same on the core before them): a report dropped, a robot gone, two master
+/// restarts and a cut, and the run waits for ever with every slot healthy. Not yet
+/// understood; kept here so that it can be run (`--ignored`) and fixed.
+#[test]
+#[ignore = "a known hang of the master core, not yet fixed"]
+fn a_dropped_report_two_restarts_and_a_cut_leave_the_run_waiting() {
+    let steps = [
+        Step::Wait(41),
+        Step::Wait(581),
+        Step::Drop(0),
+        Step::Wait(301),
+        Step::Silence {
+            robot: 1,
+            token_goes: true,
+        },
+        Step::Restart {
+            after: None,
+            keep: 0,
+        },
+        Step::Cut { robot: 2, ms: 441 },
+        Step::Wait(261),
+        Step::Restart {
+            after: Some(8),
+            keep: 3,
+        },
+        Step::Wait(241),
+    ];
+    run(&steps, 0, true, true).expect("the run ends");
+}

@@ -24,12 +24,12 @@ use crate::recovery::Policy;
 pub const DT_MS: u64 = 20;
 /// Heartbeats and the master's beat, ms.
 pub const BEAT_MS: u64 = 100;
-/// How long a decision lost on its way to a reachable robot may stay missing:
-/// the master sends it again on the second heartbeat after it was out that
-/// shows the agent took nothing since the one before (the first may have left
-/// before it was out) — the third, when a new master's beat let the agent take
-/// the decisions before the gap in between.
-pub const LOST_NOTICED_MS: u64 = 3 * BEAT_MS + 2 * DT_MS;
+/// How long a decision lost on its way to a reachable robot may stay missing: the
+/// agent knows it lacks it at the next decision or beat (one beat), its next
+/// heartbeat says so (two), and the master sends it again at once — or at the
+/// heartbeat after (three), if it sent this robot decisions again within the last
+/// beat period; a new master's decisions wait for its beat as well (four).
+pub const LOST_NOTICED_MS: u64 = 4 * BEAT_MS + 2 * DT_MS;
 /// The fleet's id.
 const FLEET: &str = "f";
 /// The spare's id (a robot of the catalog, no slot of the program).
@@ -438,13 +438,18 @@ impl World {
                 for (i, r) in self.robots.iter_mut().enumerate() {
                     let Some(p) = r.proc.as_mut() else { continue };
                     if std::mem::take(&mut r.lose_next) {
-                        r.lost.get_or_insert((d.seq, self.now_ms));
+                        // The latest lost counts (all before it must come too);
+                        // the wait counts from the first.
+                        let since = r.lost.map_or(self.now_ms, |(_, t)| t);
+                        r.lost = Some((d.seq, since));
                         continue;
                     }
                     if let Err(why) = p.on_decision(&d) {
                         panic!("(a) {why}: {d:?}");
                     }
-                    heard.push((i, p.session.clone()));
+                    if p.incarnation != 0 {
+                        heard.push((i, p.session.clone()));
+                    }
                 }
                 if matches!(
                     d.kind,
@@ -466,6 +471,7 @@ impl World {
                         panic!("(a) {why}, sent again: {d:?}");
                     }
                     if let Some(heard) = self.heard_by.get_mut(&d.seq)
+                        && p.incarnation != 0
                         && !heard.iter().any(|(_, s)| *s == p.session)
                     {
                         heard.push((i, p.session.clone()));
