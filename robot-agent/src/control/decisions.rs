@@ -41,12 +41,11 @@ impl Control {
                 self.beat_master = Some(b.clone());
             }
             // A new master's decisions wait for its beat (its first number).
-            for d in self
-                .order
-                .on_beat(b.epoch, b.first_seq, b.seq)
-                .unwrap_or_default()
-            {
+            if let Some(d) = self.order.on_beat(b.epoch, b.first_seq, b.seq) {
                 self.take(d);
+                while let Some(d) = self.order.next_held() {
+                    self.take(d);
+                }
             }
         }
     }
@@ -76,26 +75,29 @@ impl Control {
             tracing::warn!(robot = %self.who.robot, seq = d.seq, epoch = d.epoch, "refused a decision numbered beyond what the master could have issued");
             return;
         }
-        let after = self.order.seq();
-        // An authorization held after a gap is witnessed too: its master issued it.
-        let witnessed = matches!(d.kind, DecisionKind::Authorize(_)).then(|| d.clone());
+        let (after, seq) = (self.order.seq(), d.seq);
         match self.order.hear(d, self.incarnation != 0) {
             Heard::Stale => self.refused.stale += 1,
             Heard::Duplicate | Heard::Past => {}
             Heard::Held => {
                 self.last_master = Some(now);
                 self.master_alive = true;
-                if let Some(d) = &witnessed {
+                // An authorization held after a gap is witnessed too: its master
+                // issued it.
+                if let Some(d) = self.order.held_decision(seq) {
                     keep_witness(&mut self.kept, d);
                 }
                 if self.order.held() == 1 {
                     tracing::warn!(robot = %self.who.robot, after, "a gap in the master's decisions: holding the later ones until the missing come again");
                 }
             }
-            Heard::Take(ds) => {
+            Heard::Take(d) => {
                 self.last_master = Some(now);
                 self.master_alive = true;
-                for d in ds {
+                // Those held after it were kept when they came.
+                keep_witness(&mut self.kept, &d);
+                self.take(d);
+                while let Some(d) = self.order.next_held() {
                     self.take(d);
                 }
             }
@@ -110,7 +112,6 @@ impl Control {
         {
             self.awaiting = None;
         }
-        keep_witness(&mut self.kept, &d);
         match d.kind {
             DecisionKind::Start => self.ready = true,
             DecisionKind::Admit {

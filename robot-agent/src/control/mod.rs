@@ -229,12 +229,10 @@ impl Control {
                 .is_none_or(|t| now.saturating_duration_since(t) >= JOIN_REPEAT)
         {
             self.last_joined = Some(now);
-            // `Joined` is numbered like every report and kept like them: the
-            // master answers it, or it comes again — and one lost while the
-            // admission was on its way would leave a gap in the numbers for ever,
-            // so a resync sends it again with the rest.
+            // `Joined` is numbered like every report, but not kept to send again:
+            // the master answers it, or it comes again.
             self.report_seq += 1;
-            let r = Report {
+            self.outbox.push(Report {
                 program: self.hash,
                 robot: self.who.robot.clone(),
                 incarnation: 0,
@@ -247,12 +245,7 @@ impl Control {
                     slot: self.slot,
                     session: self.who.session.clone(),
                 },
-            };
-            if self.sent.len() == REPORTS_KEPT {
-                self.sent.pop_front();
-            }
-            self.sent.push_back(r.clone());
-            self.outbox.push(r);
+            });
         }
     }
 

@@ -173,12 +173,11 @@ pub struct Witness {
 pub const WITNESS_KEPT: usize = 64;
 
 /// Keeps authorization `d` among an agent's witnesses `kept` (oldest first, at
-/// most [`WITNESS_KEPT`]), once: an authorization taken, or heard and held after
-/// a gap — either way a decision its master issued. Other decisions are not kept.
+/// most [`WITNESS_KEPT`]) when the agent first hears it: taken at once, or held
+/// after a gap — either way a decision its master issued (callers keep each once:
+/// not again when one held is taken). Other decisions are not kept.
 pub fn keep_witness(kept: &mut std::collections::VecDeque<super::Decision>, d: &super::Decision) {
-    if !matches!(d.kind, super::DecisionKind::Authorize(_))
-        || kept.iter().any(|k| k.epoch == d.epoch && k.seq == d.seq)
-    {
+    if !matches!(d.kind, super::DecisionKind::Authorize(_)) {
         return;
     }
     if kept.len() == WITNESS_KEPT {

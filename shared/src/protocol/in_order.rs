@@ -37,9 +37,9 @@ pub const TAKEN_KEPT: usize = 256;
 /// What became of a decision heard.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Heard {
-    /// Take these, in this order: the decision heard, and every one held after a
-    /// gap that it closes.
-    Take(Vec<Decision>),
+    /// Take it — then those held after a gap that it closes, from
+    /// [`InOrder::next_held`].
+    Take(Decision),
     /// Held: an earlier one is missing.
     Held,
     /// Taken already (heard again).
@@ -87,6 +87,11 @@ impl InOrder {
     /// How many decisions are held after a gap.
     pub fn held(&self) -> usize {
         self.early.len()
+    }
+
+    /// Decision `seq`, if it is held after a gap.
+    pub fn held_decision(&self, seq: u64) -> Option<&Decision> {
+        self.early.get(&seq)
     }
 
     /// Whether decisions are known to be missing: some are held after a gap, or
@@ -145,13 +150,15 @@ impl InOrder {
             // this agent's, sent again or not.
             self.epoch_first = d.seq;
         }
-        Heard::Take(self.take_from(d))
+        self.took(&d);
+        Heard::Take(d)
     }
 
     /// A master's beat: master incarnation `epoch`, whose first decision is
     /// numbered `first_seq` and latest `seq`. A new master's decisions wait for
-    /// it; those held that it shows complete are taken (None: nothing to take).
-    pub fn on_beat(&mut self, epoch: u32, first_seq: u64, seq: u64) -> Option<Vec<Decision>> {
+    /// it: the first of them, if held, is taken now (then [`InOrder::next_held`]
+    /// gives those after it).
+    pub fn on_beat(&mut self, epoch: u32, first_seq: u64, seq: u64) -> Option<Decision> {
         if epoch >= self.epoch {
             self.announced = self.announced.max(seq);
         }
@@ -168,7 +175,8 @@ impl InOrder {
             return None;
         }
         self.early.remove(&first_seq);
-        Some(self.take_from(first))
+        self.took(&first);
+        Some(first)
     }
 
     /// Whether decisions are missing before `d` (new, not a duplicate): within
@@ -184,23 +192,21 @@ impl InOrder {
         }
     }
 
-    /// Takes `d`, then every one held that follows it without a gap.
-    fn take_from(&mut self, d: Decision) -> Vec<Decision> {
-        let mut out = vec![d];
-        self.took(&out[0]);
-        // A later master's word ends what an earlier one left held.
-        let epoch = self.epoch;
-        self.early.retain(|_, e| e.epoch >= epoch);
-        while let Some(next) = self.early.remove(&(self.seq + 1)) {
-            self.took(&next);
-            out.push(next);
-        }
-        out
+    /// The next decision held after a gap now that the gap before it is closed
+    /// (None: none). Call it until None after a [`Heard::Take`] or a beat's
+    /// first decision: decisions are taken one at a time, in order.
+    pub fn next_held(&mut self) -> Option<Decision> {
+        let next = self.early.remove(&(self.seq + 1))?;
+        self.took(&next);
+        Some(next)
     }
 
     fn took(&mut self, d: &Decision) {
         if self.seq == 0 || d.epoch > self.epoch {
             self.epoch_first = d.seq;
+            // A later master's word ends what an earlier one left held.
+            let epoch = d.epoch;
+            self.early.retain(|_, e| e.epoch >= epoch);
         }
         self.seq = d.seq;
         self.epoch = self.epoch.max(d.epoch);
@@ -234,9 +240,16 @@ mod tests {
         }
     }
 
-    fn seqs(h: &Heard) -> Vec<u64> {
-        match h {
-            Heard::Take(ds) => ds.iter().map(|d| d.seq).collect(),
+    /// What hearing `d` takes, in order (empty: nothing).
+    fn takes(o: &mut InOrder, d: Decision, admitted: bool) -> Vec<u64> {
+        match o.hear(d, admitted) {
+            Heard::Take(d) => {
+                let mut out = vec![d.seq];
+                while let Some(n) = o.next_held() {
+                    out.push(n.seq);
+                }
+                out
+            }
             _ => Vec::new(),
         }
     }
@@ -244,14 +257,11 @@ mod tests {
     #[test]
     fn decisions_after_a_gap_wait_for_the_missing_one_then_come_in_order() {
         let mut o = InOrder::default();
-        assert_eq!(seqs(&o.hear_admitted(d(1, 1, DecisionKind::Start))), [1]);
+        assert_eq!(takes(&mut o, d(1, 1, DecisionKind::Start), true), [1]);
         assert_eq!(o.hear_admitted(d(1, 3, DecisionKind::Ack)), Heard::Held);
         assert_eq!(o.hear_admitted(d(1, 4, DecisionKind::Resume)), Heard::Held);
         assert_eq!((o.seq(), o.held()), (1, 2), "what a heartbeat says it has");
-        assert_eq!(
-            seqs(&o.hear_admitted(d(1, 2, DecisionKind::Ack))),
-            [2, 3, 4]
-        );
+        assert_eq!(takes(&mut o, d(1, 2, DecisionKind::Ack), true), [2, 3, 4]);
         assert_eq!((o.seq(), o.held()), (4, 0));
         // Sent again for another agent: a duplicate, each of them.
         for n in 1..=4 {
@@ -284,7 +294,8 @@ mod tests {
         let taken = o
             .on_beat(2, first, first)
             .expect("taken once the beat came");
-        assert_eq!(taken.iter().map(|d| d.seq).collect::<Vec<_>>(), [first]);
+        assert_eq!(taken.seq, first);
+        assert_eq!(o.next_held(), None);
         assert_eq!(
             (o.seq(), o.epoch(), o.held()),
             (first, 2, 0),
@@ -321,7 +332,11 @@ mod tests {
         );
         // Sent again: the hold, then the one held.
         assert_eq!(
-            seqs(&o.hear_admitted(d(2, first, DecisionKind::Hold { reason: "r".into() }))),
+            takes(
+                &mut o,
+                d(2, first, DecisionKind::Hold { reason: "r".into() }),
+                true
+            ),
             [first, first + 1]
         );
         assert!(!o.lacking());
@@ -336,7 +351,7 @@ mod tests {
         // Decision 2 is lost; the next beat counts it.
         o.on_beat(1, 1, 2);
         assert!(o.lacking());
-        assert_eq!(seqs(&o.hear_admitted(d(1, 2, DecisionKind::Ack))), [2]);
+        assert_eq!(takes(&mut o, d(1, 2, DecisionKind::Ack), true), [2]);
         assert!(!o.lacking());
     }
 
@@ -361,12 +376,12 @@ mod tests {
     #[test]
     fn the_first_decision_heard_is_taken_whatever_its_number() {
         let mut o = InOrder::default();
-        assert_eq!(seqs(&o.hear_admitted(d(3, 77, DecisionKind::Ack))), [77]);
+        assert_eq!(takes(&mut o, d(3, 77, DecisionKind::Ack), true), [77]);
         // One of that master's from before, sent again for another agent.
         assert_eq!(o.hear_admitted(d(3, 70, DecisionKind::Ack)), Heard::Past);
         assert_eq!(
             o.hear_admitted(d(3, 78, DecisionKind::Ack)),
-            Heard::Take(vec![d(3, 78, DecisionKind::Ack)])
+            Heard::Take(d(3, 78, DecisionKind::Ack))
         );
     }
 
@@ -374,7 +389,7 @@ mod tests {
     fn an_agent_not_admitted_takes_a_decision_past_a_gap() {
         let mut o = InOrder::default();
         o.hear(d(1, 1, DecisionKind::Start), false);
-        assert_eq!(seqs(&o.hear(d(1, 5, DecisionKind::Ack), false)), [5]);
+        assert_eq!(takes(&mut o, d(1, 5, DecisionKind::Ack), false), [5]);
         assert_eq!(
             o.hear(d(1, 3, DecisionKind::Ack), false),
             Heard::Past,
@@ -391,7 +406,7 @@ mod tests {
             o.hear_admitted(d(1, 3 + n, DecisionKind::Ack));
         }
         assert_eq!(o.held(), EARLY_KEPT);
-        let taken = seqs(&o.hear_admitted(d(1, 2, DecisionKind::Ack)));
+        let taken = takes(&mut o, d(1, 2, DecisionKind::Ack), true);
         assert_eq!(
             taken.len(),
             EARLY_KEPT + 1,

@@ -142,10 +142,9 @@ impl Proc {
                 .is_none_or(|t| now_ms.saturating_sub(t) >= JOIN_REPEAT_MS)
         {
             self.last_joined_ms = Some(now_ms);
-            // Numbered like every report, and kept like them: a resync sends it
-            // again if it was lost (its number would leave a gap for ever).
+            // Numbered like every report, never sent again.
             self.report_seq += 1;
-            let r = Report {
+            self.outbox.push(Report {
                 program: self.hash,
                 robot: self.robot.clone(),
                 incarnation: 0,
@@ -158,9 +157,7 @@ impl Proc {
                     slot: self.joined_slot,
                     session: self.session.clone(),
                 },
-            };
-            self.sent.push(r.clone());
-            self.outbox.push(r);
+            });
         }
     }
 
@@ -195,12 +192,11 @@ impl Proc {
             if self.beat_master.as_ref().is_none_or(|m| b.epoch >= m.epoch) {
                 self.beat_master = Some(b.clone());
             }
-            for d in self
-                .order
-                .on_beat(b.epoch, b.first_seq, b.seq)
-                .unwrap_or_default()
-            {
+            if let Some(d) = self.order.on_beat(b.epoch, b.first_seq, b.seq) {
                 self.take(&d);
+                while let Some(d) = self.order.next_held() {
+                    self.take(&d);
+                }
             }
         }
     }
@@ -244,10 +240,13 @@ impl Proc {
                 keep_witness(&mut self.kept, d);
                 Ok(())
             }
-            Heard::Take(ds) => {
+            Heard::Take(d) => {
                 self.last_master_ms = Some(self.now_ms);
-                for d in &ds {
-                    self.take(d);
+                // Those held after it were kept when they came.
+                keep_witness(&mut self.kept, &d);
+                self.take(&d);
+                while let Some(d) = self.order.next_held() {
+                    self.take(&d);
                 }
                 Ok(())
             }
@@ -256,7 +255,6 @@ impl Proc {
 
     /// Acts on decision `d`, the next in the master's order.
     fn take(&mut self, d: &Decision) {
-        keep_witness(&mut self.kept, d);
         match &d.kind {
             DecisionKind::Start => self.ready = true,
             DecisionKind::Admit {

@@ -288,7 +288,10 @@ impl World {
 
     /// The next decision the master publishes is lost on its way to robot `i`,
     /// whose session survives: its heartbeats show it lacking, and the master
-    /// sends it again.
+    /// sends it again. Only once the agent is admitted: its lost admission is
+    /// answered by its `Joined` retry (an agent not admitted is heard only
+    /// through those), which this model leaves out — a retry lost too leaves a
+    /// gap in the agent's report numbers that no resync closes.
     pub fn lose_next(&mut self, i: usize) {
         self.robots[i].lose_next = true;
     }
@@ -437,7 +440,10 @@ impl World {
                 let mut heard = Vec::new();
                 for (i, r) in self.robots.iter_mut().enumerate() {
                     let Some(p) = r.proc.as_mut() else { continue };
-                    if std::mem::take(&mut r.lose_next) {
+                    // Only an admitted agent loses a decision here: one lost on
+                    // its way to an agent not admitted yet is its admission or
+                    // nothing it acts on (see `World::lose_next`).
+                    if p.incarnation != 0 && std::mem::take(&mut r.lose_next) {
                         // The latest lost counts (all before it must come too);
                         // the wait counts from the first.
                         let since = r.lost.map_or(self.now_ms, |(_, t)| t);
