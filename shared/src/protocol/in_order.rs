@@ -35,6 +35,9 @@ pub const EARLY_KEPT: usize = 1024;
 pub const TAKEN_KEPT: usize = 256;
 
 /// What became of a decision heard.
+// Returned by value and taken apart at once: boxing the decision would cost an
+// allocation per decision per robot (a light agent serves hundreds).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Heard {
     /// Take it — then those held after a gap that it closes, from
