@@ -153,17 +153,12 @@ fn manifest(c: &Case) -> String {
 /// restarts it. Returns the result and the journal, checked whole (no record
 /// lost or numbered twice, no state authorized twice).
 pub fn master_killed_before_durable(task: &str, n: u32) -> (Value, Journal) {
-    let (r, journal, log) = with_master_fault(
+    let (r, journal, _) = with_master_fault(
         task,
         "undurable",
-        "MANYHANDS_FAULT_MASTER_KILL_AFTER_AUTHORIZATION",
-        n,
+        ("MANYHANDS_FAULT_MASTER_KILL_AFTER_AUTHORIZATION", n),
         true,
-    );
-    assert!(
-        log.contains("killed after publishing an authorization"),
-        "the first master was killed by the fault: {}",
-        log.lines().rev().take(20).collect::<Vec<_>>().join("\n")
+        "killed after publishing an authorization",
     );
     (r, journal)
 }
@@ -173,30 +168,25 @@ pub fn master_killed_before_durable(task: &str, n: u32) -> (Value, Journal) {
 /// as if the bus had lost it on its way to every agent, their sessions alive.
 /// Returns the result, the journal (checked whole) and the master's log.
 pub fn authorization_lost_on_its_way(task: &str, n: u32) -> (Value, Journal, String) {
-    let (r, journal, log) = with_master_fault(
+    with_master_fault(
         task,
         "lostauth",
-        "MANYHANDS_FAULT_MASTER_LOSE_AUTHORIZATION",
-        n,
+        ("MANYHANDS_FAULT_MASTER_LOSE_AUTHORIZATION", n),
         false,
-    );
-    assert!(
-        log.contains("fault: an authorization lost on its way"),
-        "the master lost an authorization by the fault: {}",
-        log.lines().rev().take(20).collect::<Vec<_>>().join("\n")
-    );
-    (r, journal, log)
+        "fault: an authorization lost on its way",
+    )
 }
 
-/// `fleet up` of paper task `task` with the first master's fault `env` set to
-/// `1:n` (the master restarted by the launcher if `master_restart`): the result,
-/// the journal, checked whole, and the master's log.
+/// `fleet up` of paper task `task` with the first master's fault `(env, n)` set
+/// to `1:n` (the master restarted by the launcher if `master_restart`): the
+/// result, the journal, checked whole, and the master's log, which says `fired`
+/// (the fault fired).
 fn with_master_fault(
     task: &str,
     tag: &str,
-    env: &str,
-    n: u32,
+    (env, n): (&str, u32),
     master_restart: bool,
+    fired: &str,
 ) -> (Value, Journal, String) {
     let _guard = fleet_lock();
     let dir = tempfile::tempdir().expect("temp dir");
@@ -240,9 +230,21 @@ fn with_master_fault(
     let journal = read(&out.join("journal.mhj")).expect("journal");
     journal_whole(&journal);
     let log = std::fs::read_to_string(out.join("logs/master.log")).unwrap_or_default();
+    assert!(
+        log.contains(fired),
+        "the master's log says the fault fired ({fired}): {}",
+        log_tail(&log)
+    );
     assert_eq!(r["world"]["dropped"], false, "nothing was dropped");
     assert_clean(&run);
     (r, journal, log)
+}
+
+/// The last 20 lines of `log`, for failure messages.
+pub fn log_tail(log: &str) -> String {
+    let mut last: Vec<&str> = log.lines().rev().take(20).collect();
+    last.reverse();
+    last.join("\n")
 }
 
 /// Column `name` of the world's CSV by tick.

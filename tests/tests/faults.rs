@@ -344,7 +344,7 @@ fn lost_on_its_way(task: &str, n: u32) {
     assert!(
         log.contains("sending them again"),
         "the master sent the lost authorization again: {}",
-        log.lines().rev().take(20).collect::<Vec<_>>().join("\n")
+        manyhands_tests::faults::log_tail(&log)
     );
     let lost = journal
         .entries

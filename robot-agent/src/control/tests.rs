@@ -61,6 +61,26 @@ impl Rig {
             seal: [self.seq as u8; 16],
         }
     }
+    /// A restarted master's first decision, a resume numbered past its gap, and
+    /// its beat (its journal held the first master's decisions up to `held`).
+    fn restarted_resume(&self, held: u64) -> (Decision, MasterBeat) {
+        let d = Decision {
+            program: self.hash,
+            epoch: 2,
+            seq: self.seq + (1 << 20),
+            in_reply_to: None,
+            kind: DecisionKind::Resume,
+            seal: [0; 16],
+        };
+        let beat = MasterBeat {
+            program: self.hash,
+            epoch: 2,
+            seq: d.seq,
+            first_seq: d.seq,
+            journal: vec![(1, held)],
+        };
+        (d, beat)
+    }
     fn decide(&mut self, kind: DecisionKind, ms: u64) {
         let d = self.next(kind);
         self.c.on_decision(d, self.at(ms));
@@ -248,21 +268,7 @@ fn a_decision_numbered_beyond_what_the_master_could_issue_is_refused() {
     assert_eq!(r.c.decision_seq(), r.seq);
     // So is a restarted master's, numbered past a gap (once its beat says
     // where its numbers begin).
-    let resumed = Decision {
-        program: r.hash,
-        epoch: 2,
-        seq: r.seq + (1 << 20),
-        in_reply_to: None,
-        kind: DecisionKind::Resume,
-        seal: [0; 16],
-    };
-    let beat = MasterBeat {
-        program: r.hash,
-        epoch: 2,
-        seq: resumed.seq,
-        first_seq: resumed.seq,
-        journal: vec![(1, r.seq)],
-    };
+    let (resumed, beat) = r.restarted_resume(r.seq);
     r.c.on_decision(resumed, r.at(30));
     assert!(r.c.holding(r.at(30)), "held until its beat");
     r.c.on_beat(&beat, r.at(30));
@@ -315,23 +321,9 @@ fn a_new_master_is_taken_past_a_gap_once_its_beat_came_and_ends_what_its_predece
     let early = r.next(DecisionKind::Hold { reason: "x".into() });
     r.c.on_decision(early, r.at(10));
     assert_eq!(r.c.decisions_held(), 1);
-    let resumed = Decision {
-        program: r.hash,
-        epoch: 2,
-        seq: r.seq + (1 << 20),
-        in_reply_to: None,
-        kind: DecisionKind::Resume,
-        seal: [0; 16],
-    };
+    let (resumed, beat) = r.restarted_resume(2);
     r.c.on_decision(resumed.clone(), r.at(20));
     assert_eq!(r.c.decisions_held(), 2, "a new master's wait for its beat");
-    let beat = MasterBeat {
-        program: r.hash,
-        epoch: 2,
-        seq: resumed.seq,
-        first_seq: resumed.seq,
-        journal: vec![(1, 2)],
-    };
     r.c.on_beat(&beat, r.at(20));
     assert_eq!(
         r.c.decision_seq(),
