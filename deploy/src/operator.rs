@@ -13,6 +13,15 @@ use manyhands_fleet_bus::zenoh::{Session, Wait};
 use manyhands_fleet_bus::{Role, Security, TlsFiles};
 use manyhands_shared::keys::FleetKeys;
 
+/// Whether `e` (from [`Operator::connect`]) says the operator's identity files are
+/// wrong, rather than the master unreachable: waiting will not mend it.
+pub fn is_identity_error(e: &anyhow::Error) -> bool {
+    matches!(
+        e.downcast_ref::<manyhands_fleet_bus::BusError>(),
+        Some(manyhands_fleet_bus::BusError::Config(_))
+    )
+}
+
 /// A session to a fleet's master, as its operator.
 pub struct Operator {
     session: Session,

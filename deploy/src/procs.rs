@@ -114,8 +114,17 @@ impl Proc {
 
     /// Waits at most `timeout` for it to exit.
     pub fn wait(&mut self, timeout: Duration) -> Option<ExitStatus> {
+        self.wait_unless(timeout, &|| false)
+    }
+
+    /// Waits at most `timeout` for it to exit, or until `hurry` says to stop waiting.
+    pub fn wait_unless(
+        &mut self,
+        timeout: Duration,
+        hurry: &dyn Fn() -> bool,
+    ) -> Option<ExitStatus> {
         let deadline = Instant::now() + timeout;
-        while Instant::now() < deadline {
+        while Instant::now() < deadline && !hurry() {
             if let Some(s) = self.poll() {
                 return Some(s);
             }
@@ -126,12 +135,18 @@ impl Proc {
 
     /// Asks it to stop (SIGTERM), then kills it after `grace`.
     pub fn stop(&mut self, grace: Duration) -> Option<ExitStatus> {
+        self.stop_unless(grace, &|| false)
+    }
+
+    /// Asks it to stop (SIGTERM), then kills it after `grace`, or at once when
+    /// `hurry` says so.
+    pub fn stop_unless(&mut self, grace: Duration, hurry: &dyn Fn() -> bool) -> Option<ExitStatus> {
         if self.poll().is_some() {
             return self.status;
         }
         self.signal(Signal::SIGCONT);
         self.signal(Signal::SIGTERM);
-        if let Some(s) = self.wait(grace) {
+        if let Some(s) = self.wait_unless(grace, hurry) {
             return Some(s);
         }
         self.signal(Signal::SIGKILL);

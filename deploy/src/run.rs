@@ -179,6 +179,9 @@ pub struct Trial {
     pub run_id: Option<String>,
     /// Longest wall time.
     pub timeout: Duration,
+    /// Set by the launcher's SIGINT/SIGTERM handler: the run stops as the
+    /// operator's stop (None: signals are not the run's business).
+    pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// What a run did.
@@ -228,6 +231,9 @@ pub fn run_trial(
     let (_, hash) = read_program(&p.program_path)?;
     let started = Instant::now();
     let mut sup = Supervisor::launch(plan)?;
+    if let Some(flag) = &t.interrupt {
+        sup.stop_on(flag.clone());
+    }
     let end = sup.run_until_done(during);
     // Even when the loop failed, everything is stopped and a result written.
     let end = end.unwrap_or_else(|e| End::MasterGaveUp(format!("could not be supervised: {e:#}")));

@@ -11,7 +11,17 @@ use manyhands_fleet_bus::zenoh::sample::SampleKind;
 use manyhands_fleet_bus::zenoh::{Session, Wait};
 use manyhands_fleet_bus::{BusError, subscribe};
 use manyhands_shared::keys::FleetKeys;
-use manyhands_shared::protocol::{Heartbeat, Report};
+use manyhands_shared::protocol::{Heartbeat, Report, WireError};
+
+use crate::refused::Reason;
+
+/// Why bytes on the fleet's keys were refused.
+fn reason(e: &WireError) -> Reason {
+    match e {
+        WireError::Oversized { .. } => Reason::Oversized,
+        _ => Reason::Garbage,
+    }
+}
 
 /// Something for the master's loop.
 pub enum In {
@@ -20,7 +30,7 @@ pub enum In {
     /// A heartbeat, on its key, when it arrived.
     Heartbeat(String, Heartbeat, Instant),
     /// Bytes on the fleet's keys that are not a valid message: (key, why).
-    Bad(String, String),
+    Bad(String, Reason),
     /// A robot's liveliness token appeared or went: (robot, type, session, up).
     Robot(String, String, String, bool),
     /// A status query.
@@ -34,7 +44,7 @@ impl std::fmt::Debug for In {
         match self {
             In::Report(_, r, _) => write!(f, "Report({} #{})", r.robot, r.seq),
             In::Heartbeat(_, h, _) => write!(f, "Heartbeat({})", h.robot),
-            In::Bad(k, w) => write!(f, "Bad({k}: {w})"),
+            In::Bad(k, w) => write!(f, "Bad({k}: {})", w.words()),
             In::Robot(r, t, z, up) => write!(f, "Robot({r}, {t}, {z}, {up})"),
             In::Status(_) => f.write_str("Status"),
             In::Program(_) => f.write_str("Program"),
@@ -55,14 +65,14 @@ pub fn declare(session: &Session, keys: &FleetKeys, tx: Sender<In>) -> Result<()
     subscribe::<Report, _>(session, &keys.reports(), move |key, at, m| {
         let _ = t.send(match m {
             Ok(r) => In::Report(key.to_string(), r, at),
-            Err(e) => In::Bad(key.to_string(), e.to_string()),
+            Err(e) => In::Bad(key.to_string(), reason(&e)),
         });
     })?;
     let t = tx.clone();
     subscribe::<Heartbeat, _>(session, &keys.heartbeats(), move |key, at, m| {
         let _ = t.send(match m {
             Ok(h) => In::Heartbeat(key.to_string(), h, at),
-            Err(e) => In::Bad(key.to_string(), e.to_string()),
+            Err(e) => In::Bad(key.to_string(), reason(&e)),
         });
     })?;
     let t = tx.clone();
@@ -77,7 +87,7 @@ pub fn declare(session: &Session, keys: &FleetKeys, tx: Sender<In>) -> Result<()
                 Some((robot, rtype, zid)) => {
                     In::Robot(robot, rtype, zid, s.kind() == SampleKind::Put)
                 }
-                None => In::Bad(key.to_string(), "not a robot liveliness key".into()),
+                None => In::Bad(key.to_string(), Reason::Garbage),
             });
         })
         .background()

@@ -13,6 +13,9 @@ use serde::Serialize;
 pub enum Reason {
     /// Bytes that are not a message of the protocol.
     Garbage,
+    /// A message longer than its kind may be, or announcing more (refused before
+    /// anything of it was allocated).
+    Oversized,
     /// A message for another program.
     WrongHash,
     /// From a robot neither in the program nor in its catalog.
@@ -40,6 +43,7 @@ impl Reason {
     pub fn words(self) -> &'static str {
         match self {
             Reason::Garbage => "malformed message",
+            Reason::Oversized => "oversized message",
             Reason::WrongHash => "message for another program",
             Reason::UnknownRobot => "message from an unknown robot",
             Reason::Stale => "stale message",
@@ -58,6 +62,8 @@ impl Reason {
 pub struct Refused {
     /// Bytes that are not a message of the protocol.
     pub garbage: u64,
+    /// Messages longer than their kind may be.
+    pub oversized: u64,
     /// Messages for another program.
     pub wrong_hash: u64,
     /// Messages from a robot neither in the program nor in its catalog.
@@ -76,7 +82,8 @@ pub struct Refused {
     pub gap: u64,
     /// Witnessed decisions no master of the run issued.
     pub unsealed: u64,
-    /// Per key, per reason.
+    /// Per key, per reason: at most [`MAX_KEYS`] keys, the rest counted under
+    /// [`OTHER_KEYS`] (a peer that makes up keys cannot grow this table).
     pub by_key: BTreeMap<String, BTreeMap<Reason, u64>>,
 }
 
@@ -84,6 +91,7 @@ impl Refused {
     fn field(&mut self, r: Reason) -> &mut u64 {
         match r {
             Reason::Garbage => &mut self.garbage,
+            Reason::Oversized => &mut self.oversized,
             Reason::WrongHash => &mut self.wrong_hash,
             Reason::UnknownRobot => &mut self.unknown_robot,
             Reason::Stale => &mut self.stale,
@@ -99,6 +107,20 @@ impl Refused {
     /// Every refusal so far.
     pub fn total(&self) -> u64 {
         self.by_key.values().flat_map(|m| m.values()).sum()
+    }
+}
+
+/// The most keys [`Refused::by_key`] and a summary name one by one.
+pub const MAX_KEYS: usize = 256;
+/// Where refusals on keys beyond [`MAX_KEYS`] are counted.
+pub const OTHER_KEYS: &str = "(other keys)";
+
+/// `key`, or [`OTHER_KEYS`] once `table` names [`MAX_KEYS`] others.
+fn bounded<'a, V>(table: &BTreeMap<String, V>, key: &'a str) -> &'a str {
+    if table.contains_key(key) || table.len() < MAX_KEYS {
+        key
+    } else {
+        OTHER_KEYS
     }
 }
 
@@ -126,6 +148,7 @@ impl RefusalLog {
     /// Counts one refusal.
     pub fn count(&mut self, key: &str, reason: Reason) {
         *self.counts.field(reason) += 1;
+        let key = bounded(&self.counts.by_key, key);
         *self
             .counts
             .by_key
@@ -187,5 +210,23 @@ mod tests {
         );
         assert_eq!(log.counts().garbage, 100_001);
         assert_eq!(log.counts().total(), 100_001);
+    }
+
+    #[test]
+    fn made_up_keys_cannot_grow_the_table() {
+        let mut log = RefusalLog::new(Duration::from_secs(5));
+        for i in 0..10_000 {
+            log.count(&format!("mh/f/report/robot-{i}"), Reason::Oversized);
+        }
+        let line = log.summary(Instant::now()).expect("a summary");
+        assert!(line.contains("(other keys)"), "{line}");
+        let c = log.counts();
+        assert_eq!(c.oversized, 10_000);
+        assert_eq!(c.by_key.len(), MAX_KEYS + 1);
+        assert_eq!(
+            c.by_key[OTHER_KEYS][&Reason::Oversized],
+            10_000 - MAX_KEYS as u64
+        );
+        assert_eq!(c.total(), 10_000);
     }
 }

@@ -230,7 +230,7 @@ impl Master {
         match m {
             In::Report(key, r, at) => self.core.on_report(&key, r, at),
             In::Heartbeat(key, h, at) => self.core.on_heartbeat(&key, h, at),
-            In::Bad(key, _why) => self.core.on_bad(&key, now),
+            In::Bad(key, why) => self.core.on_bad(&key, why, now),
             In::Robot(robot, rtype, zid, up) => self.core.on_token(&robot, &rtype, &zid, up, now),
             In::Status(q) => {
                 let body = crate::status::json(&self.core, now).to_string();
@@ -259,7 +259,11 @@ impl Master {
                     .and_then(|p| std::fs::read_to_string(p).ok())
                     .map(|s| s.trim().to_string())
                     .filter(|s| !s.is_empty())
-                    .unwrap_or_else(|| "stopped by the operator (SIGTERM)".into());
+                    .unwrap_or_else(|| {
+                        let sig = manyhands_telemetry::signals::received()
+                            .map_or("a signal", manyhands_telemetry::signals::name);
+                        format!("stopped by the operator ({sig})")
+                    });
                 self.core.stop(&why);
             }
             // Everything that came in is read before the timers judge silence.

@@ -211,10 +211,20 @@ fn serve(
     drop(nodes);
     drop(iox);
     bus.close();
-    // Told to stop by the master, completed or not, or interrupted: the agent did
-    // its part.
-    let (Ending::Stopped { .. } | Ending::Interrupted) = ending;
-    Ok(ExitCode::SUCCESS)
+    match ending {
+        // Told to stop by its master, completed or not: the agent did its part.
+        Ending::Stopped { .. } => Ok(ExitCode::SUCCESS),
+        // Asked to stop by anyone else (a signal): not its own end, so its restart
+        // policy applies (docs/formats.md §8: 128 + the signal's number).
+        Ending::Interrupted => Ok(interrupted()),
+    }
+}
+
+/// The exit status of an agent stopped by a signal.
+fn interrupted() -> ExitCode {
+    let sig = manyhands_telemetry::signals::received();
+    tracing::info!(signal = ?sig, "agent stopped by a signal, not by its master");
+    ExitCode::from(sig.map_or(1, manyhands_telemetry::signals::exit_status))
 }
 
 fn run_script(a: ScriptArgs) -> Result<ExitCode> {

@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use crate::codec::{from_bytes, to_bytes};
+use crate::codec::{from_bytes, limit, to_bytes};
 use crate::program::ProgramHash;
 use crate::protocol::{Decision, Report};
 
@@ -160,7 +160,7 @@ pub enum JournalError {
 
 /// The longest record a journal holds, bytes: a length beyond it is damage, not a
 /// record (a journal record is a report or a decision, a few hundred bytes).
-pub const MAX_RECORD_LEN: usize = 1 << 24;
+pub const MAX_RECORD_LEN: usize = limit::JOURNAL_RECORD;
 
 /// Reads a journal, dropping a torn last record.
 pub fn read(path: &Path) -> Result<Contents, JournalError> {
@@ -243,7 +243,8 @@ fn record_at(bytes: &[u8], at: usize) -> Result<(Entry, usize), String> {
     if crc32fast::hash(payload) != crc {
         return Err("its checksum does not match".into());
     }
-    let e = from_bytes::<Entry>(payload).map_err(|e| format!("it does not decode: {e}"))?;
+    let e = from_bytes::<Entry, { limit::JOURNAL_RECORD }>(payload)
+        .map_err(|e| format!("it does not decode: {e}"))?;
     Ok((e, start + len))
 }
 

@@ -176,6 +176,18 @@ fn run_world(a: RunArgs) -> Result<ExitCode> {
         }
     };
     let success = world.success.succeeded();
+    // Stopped by a signal: said with its name, and the exit status says it too
+    // (128 + its number), so a launcher never takes it for the run's own end.
+    let signal = manyhands_telemetry::signals::received()
+        .filter(|_| report.stopped == crate::runner::STOPPED_REQUESTED);
+    let stopped = match signal {
+        Some(sig) => format!(
+            "{} ({})",
+            report.stopped,
+            manyhands_telemetry::signals::name(sig)
+        ),
+        None => report.stopped.clone(),
+    };
     let mut meta = BTreeMap::new();
     meta.insert("task".to_string(), world.scene.task.to_string());
     meta.insert("digest".to_string(), world.digest());
@@ -198,7 +210,7 @@ fn run_world(a: RunArgs) -> Result<ExitCode> {
         "seed": a.seed,
         "robots": report.robots,
         "timing": report.timing,
-        "stopped": report.stopped,
+        "stopped": stopped,
         "breakpoints": report.breakpoints,
     });
     write(
@@ -209,10 +221,12 @@ fn run_world(a: RunArgs) -> Result<ExitCode> {
     tracing::info!(
         success,
         ticks = report.timing.ticks,
-        "world stopped: {}",
-        report.stopped
+        "world stopped: {stopped}",
     );
-    Ok(ExitCode::SUCCESS)
+    Ok(match signal {
+        Some(sig) => ExitCode::from(manyhands_telemetry::signals::exit_status(sig)),
+        None => ExitCode::SUCCESS,
+    })
 }
 
 /// Runs the command line; the binary's whole `main`.

@@ -103,6 +103,38 @@ pub fn log_into(dir: &std::path::Path) {
     }
 }
 
+/// Parses a number flag, finite and within `min..=max` (a flag is checked like the
+/// manifest's fields: `nan` or `1e30` is refused, never a panic later).
+fn number_in(s: &str, min: f64, max: f64, unit: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number"))?;
+    manyhands_shared::runtime::check_f64("value", v, min, max, unit)
+        .map(|()| v)
+        .map_err(|e| format!("{} is out of range: must be {}", e.value, e.allowed))
+}
+
+/// A wall-clock bound, seconds: more than nothing, at most a week.
+pub fn wall_seconds(s: &str) -> Result<f64, String> {
+    number_in(s, 0.001, 7.0 * 86_400.0, "s")
+}
+
+/// A span of robot time, seconds: from 0 to a day.
+pub fn robot_seconds(s: &str) -> Result<f64, String> {
+    number_in(s, 0.0, 86_400.0, "s")
+}
+
+/// A real-time factor, as the manifest's `rtf`.
+pub fn real_time_factor(s: &str) -> Result<f64, String> {
+    number_in(
+        s,
+        0.001,
+        manyhands_shared::runtime::MAX_RTF,
+        "simulated s per wall s",
+    )
+}
+
 /// Runs the command line; the binary's whole `main`.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();

@@ -30,6 +30,20 @@ pub enum PkiCommand {
         /// The directory.
         dir: PathBuf,
     },
+    /// Check a pki directory as `fleet up` does before it starts anything: every
+    /// certificate signed by the directory's authority, valid now and named for its
+    /// process, every key its certificate's and private, the master's certificate
+    /// valid for its addresses. Exits 1 naming the first file that is wrong.
+    Check {
+        /// The directory.
+        dir: PathBuf,
+        /// The robots (default: every `agent-ROBOT.pem` in the directory).
+        #[arg(long = "robot")]
+        robots: Vec<String>,
+        /// The addresses the master listens on.
+        #[arg(long = "address", default_value = "127.0.0.1")]
+        addresses: Vec<IpAddr>,
+    },
 }
 
 /// Runs `fleet pki`.
@@ -51,6 +65,28 @@ pub fn pki(c: PkiCommand) -> Result<ExitCode> {
             print!("{}", crate::pki::show_dir(&dir)?);
         }
         PkiCommand::Show { dir } => print!("{}", crate::pki::show_dir(&dir)?),
+        PkiCommand::Check {
+            dir,
+            robots,
+            addresses,
+        } => {
+            let robots = if robots.is_empty() {
+                crate::pki::robots_in(&dir)?
+            } else {
+                robots
+            };
+            let who = crate::pki::identities(&addresses, &robots);
+            crate::pki::check_dir(&dir, &who)?;
+            println!(
+                "{}: {} identities checked: {}",
+                dir.display(),
+                who.len(),
+                who.iter()
+                    .map(|i| i.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

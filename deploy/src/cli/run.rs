@@ -3,6 +3,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::{Result, bail};
@@ -49,13 +51,13 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 0)]
     restarts: u32,
     /// Run in real time at this factor instead of lockstep.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::real_time_factor)]
     realtime: Option<f64>,
     /// Stay deterministic (lockstep) but run no faster than this real-time factor.
-    #[arg(long, conflicts_with = "realtime")]
+    #[arg(long, conflicts_with = "realtime", value_parser = crate::cli::real_time_factor)]
     pace: Option<f64>,
     /// Longest wall time of one trial, seconds.
-    #[arg(long, default_value_t = 300.0)]
+    #[arg(long, default_value_t = 300.0, value_parser = crate::cli::wall_seconds)]
     timeout_s: f64,
     /// The run's id (zenoh keys, iceoryx2 prefix); generated when absent. Trials
     /// append `-K`.
@@ -180,6 +182,7 @@ fn run_inner(a: RunArgs) -> Result<ExitCode> {
         manyhands_shared::keys::check_name("--run-id", id).map_err(anyhow::Error::msg)?;
     }
     let dir = run_dir(a.out.clone(), &a.task, a.seed)?;
+    let made = !dir.exists();
     let mut manifest = manifest_of(&a)?;
     let restart = if a.restarts > 0 {
         Restart {
@@ -195,29 +198,27 @@ fn run_inner(a: RunArgs) -> Result<ExitCode> {
     for r in &mut prepared.manifest.robot {
         r.restart = restart;
     }
-    mark_current(&dir);
     crate::cli::log_into(&dir);
     announce(&prepared);
     let timeout = Duration::from_secs_f64(a.timeout_s);
+    let interrupt = interrupt_flag()?;
     let Some(trials) = a.trials else {
         let trial = Trial {
             out: dir.clone(),
             perturb: None,
             run_id: a.run_id.clone(),
             timeout,
+            interrupt: Some(interrupt.clone()),
         };
-        let o = run_watched(&prepared, &trial, &a.task)?;
+        let o = run_for_person(&prepared, &trial, &a.task, made, None)?;
         if a.json {
             println!("{}", serde_json::to_string_pretty(&o.result)?);
         } else {
             print_result(&o.result, &dir);
         }
-        return Ok(if o.success {
-            ExitCode::SUCCESS
-        } else {
-            ExitCode::FAILURE
-        });
+        return Ok(exit_of(&o));
     };
+    mark_current(&dir);
     let mut progress = Progress::new(&a.task, trials);
     let mut rows = Vec::new();
     let mut ok = 0;
@@ -226,11 +227,16 @@ fn run_inner(a: RunArgs) -> Result<ExitCode> {
         if let Some(port) = a.port {
             p.manifest.master.port = port.saturating_add(k as u16);
         }
+        if interrupt.load(Ordering::Relaxed) {
+            progress.println(&format!("stopped by the operator before trial {k}"));
+            break;
+        }
         let trial = Trial {
             out: dir.join(format!("trial-{k}")),
             perturb: Some(k),
             run_id: a.run_id.as_ref().map(|r| format!("{r}-{k}")),
             timeout,
+            interrupt: Some(interrupt.clone()),
         };
         let (success, note) = match run_trial(&p, &trial, |_| Ok(())) {
             Ok(o) => (
@@ -267,6 +273,13 @@ fn run_inner(a: RunArgs) -> Result<ExitCode> {
             dir.display()
         );
     }
+    if interrupt.load(Ordering::Relaxed) {
+        let sig =
+            manyhands_telemetry::signals::received().unwrap_or(nix::sys::signal::Signal::SIGTERM);
+        return Ok(ExitCode::from(manyhands_telemetry::signals::exit_status(
+            sig,
+        )));
+    }
     Ok(if ok == trials {
         ExitCode::SUCCESS
     } else {
@@ -300,11 +313,16 @@ pub fn announce(p: &Prepared) {
 }
 
 /// Runs one trial with a spinner on the terminal saying what the supervisor last
-/// did; the supervisor's events are logged as they come.
-pub fn run_watched(p: &Prepared, trial: &Trial, what: &str) -> Result<Outcome> {
+/// did; the supervisor's events are logged as they come. `up` is called once, when
+/// the fleet is up (the supervisor's loop has started).
+pub fn run_watched(p: &Prepared, trial: &Trial, what: &str, up: impl FnOnce()) -> Result<Outcome> {
     let progress = Progress::spinner(what);
     let mut seen = 0;
+    let mut up = Some(up);
     let o = run_trial(p, trial, |sup| {
+        if let Some(f) = up.take() {
+            f();
+        }
         if sup.events.len() > seen {
             seen = sup.events.len();
             if let Some(e) = sup.events.last() {
@@ -319,6 +337,67 @@ pub fn run_watched(p: &Prepared, trial: &Trial, what: &str) -> Result<Outcome> {
     });
     progress.finish();
     o
+}
+
+/// The operator's stop: SIGINT (Ctrl-C) and SIGTERM set the returned flag, which
+/// the supervisor reads as an operator's stop (a second one hurries it).
+pub fn interrupt_flag() -> Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    manyhands_telemetry::signals::install(flag.clone()).map_err(anyhow::Error::msg)?;
+    Ok(flag)
+}
+
+/// Runs a prepared fleet for a person at a terminal: `runs/current` is moved to
+/// `dir` and `notice` printed only once the fleet is up; a start refused before
+/// that removes `dir` when this command made it (`made`), so a refused start
+/// leaves nothing behind and moves nothing.
+pub fn run_for_person(
+    p: &Prepared,
+    trial: &Trial,
+    what: &str,
+    made: bool,
+    notice: Option<String>,
+) -> Result<Outcome> {
+    let dir = trial.out.clone();
+    let launched = std::cell::Cell::new(false);
+    let r = run_watched(p, trial, what, || {
+        launched.set(true);
+        mark_current(&dir);
+        if let Some(n) = &notice
+            && !crate::cli::quiet()
+        {
+            eprintln!("{n}");
+        }
+    });
+    if r.is_err() && !launched.get() && made {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    r
+}
+
+/// The exit status of a finished run: success, failure, or the operator's signal
+/// (130 for Ctrl-C, 143 for SIGTERM), said in words too.
+pub fn exit_of(o: &Outcome) -> ExitCode {
+    if let Some(code) = o.end.exit_status() {
+        let hurried = o.result["supervisor"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .any(|e| e["event"] == "hurried");
+        if hurried {
+            eprintln!(
+                "fleet: a second signal: every process was killed without waiting; the \
+                 world's recording and the journal end where they were cut, and the run's \
+                 shared memory was removed"
+            );
+        }
+        return ExitCode::from(code);
+    }
+    if o.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
 }
 
 /// Prints a run's result for people.

@@ -12,7 +12,7 @@ use serde_json::json;
 use manyhands_shared::runtime::{ClockMode, FaultTarget, Signal};
 
 use crate::cli::run::{
-    announce, mark_current, or_json_failure, print_result, run_dir, run_watched,
+    announce, exit_of, interrupt_flag, or_json_failure, print_result, run_dir, run_for_person,
 };
 use crate::manifest::{FaultSpec, Manifest};
 use crate::run::{Trial, prepare};
@@ -32,10 +32,10 @@ pub struct UpArgs {
     /// Run paced at this real-time factor (1: as fast as a real fleet), whatever
     /// the manifest's `clock` says: still lockstep, so the run repeats, but slow
     /// enough for `fleet status`, `kill`, `partition` and `down` to act on.
-    #[arg(long, value_name = "RTF")]
+    #[arg(long, value_name = "RTF", value_parser = crate::cli::real_time_factor)]
     pace: Option<f64>,
     /// Longest wall time, seconds.
-    #[arg(long, default_value_t = 600.0)]
+    #[arg(long, default_value_t = 600.0, value_parser = crate::cli::wall_seconds)]
     timeout_s: f64,
     /// The run's id (generated when absent).
     #[arg(long)]
@@ -84,10 +84,10 @@ pub struct KillArgs {
     in_state: Option<String>,
     /// After this many seconds of robot time (the world's clock): from now, or
     /// from the state's start with --in-state.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::robot_seconds)]
     after: Option<f64>,
     /// After STOP, continue the process this many seconds later.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::cli::robot_seconds)]
     resume_after: Option<f64>,
     #[command(flatten)]
     which: Which,
@@ -99,7 +99,7 @@ pub struct PartitionArgs {
     /// The robot to cut off the fleet bus.
     robot: String,
     /// For this many seconds.
-    #[arg(long = "for", default_value_t = 3.0)]
+    #[arg(long = "for", default_value_t = 3.0, value_parser = crate::cli::robot_seconds)]
     for_s: f64,
     /// When the robot enters this state.
     #[arg(long)]
@@ -141,31 +141,39 @@ fn up_inner(a: UpArgs) -> Result<ExitCode> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "fleet".into());
     let dir = run_dir(a.out.clone(), &stem, manifest.seed)?;
-    let prepared = prepare(manifest, &dir, false)?;
-    mark_current(&dir);
+    let made = !dir.exists();
+    let prepared = match prepare(manifest, &dir, false) {
+        Ok(p) => p,
+        Err(e) => {
+            if made {
+                let _ = std::fs::remove_dir_all(&dir);
+            }
+            return Err(e);
+        }
+    };
     crate::cli::log_into(&dir);
     announce(&prepared);
     tracing::info!(manifest = %a.manifest.display(), dir = %dir.display(), clock = ?prepared.manifest.clock, rtf = prepared.manifest.rtf, "fleet up");
-    if !crate::cli::quiet() {
-        // runs/current names the run for commands without --run (see mark_current).
-        let status = if dir.starts_with("runs") {
-            "fleet status".to_string()
-        } else {
-            format!("fleet status --run {}", dir.display())
-        };
-        eprintln!(
-            "fleet up: {stem} in {} ({}); watch it with `{status}`",
-            dir.display(),
-            clock_words(&prepared.manifest),
-        );
-    }
+    // runs/current names the run for commands without --run (see mark_current).
+    let status = if dir.starts_with("runs") {
+        "fleet status".to_string()
+    } else {
+        format!("fleet status --run {}", dir.display())
+    };
+    let notice = format!(
+        "fleet up: {stem} in {} ({}); watch it with `{status}`",
+        dir.display(),
+        clock_words(&prepared.manifest),
+    );
+    let interrupt = interrupt_flag()?;
     let trial = Trial {
         out: dir.clone(),
         perturb: None,
         run_id: a.run_id,
         timeout: Duration::from_secs_f64(a.timeout_s),
+        interrupt: Some(interrupt.clone()),
     };
-    let o = run_watched(&prepared, &trial, &stem)?;
+    let o = run_for_person(&prepared, &trial, &stem, made, Some(notice))?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&o.result)?);
     } else {
@@ -181,11 +189,7 @@ fn up_inner(a: UpArgs) -> Result<ExitCode> {
             f.as_str().unwrap_or("?")
         );
     }
-    Ok(if o.success {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
+    Ok(exit_of(&o))
 }
 
 /// The manifest's clock, in words.
@@ -206,12 +210,19 @@ pub fn status(w: Which, json_out: bool) -> Result<ExitCode> {
     let dir = resolve(&w.run);
     let sup = request(&dir, &Request::Status)?;
     let s = &sup.supervisor.unwrap_or_default();
-    // The master's own view, over zenoh, like any client.
-    let master = crate::operator::Operator::connect(s).ok().and_then(|op| {
-        let v = op.status(Duration::from_secs(2));
-        op.close();
-        v
-    });
+    // The master's own view, over zenoh, like any client. A bad identity is an
+    // error (exit 1), not a silent master.
+    let master = match crate::operator::Operator::connect(s) {
+        Ok(op) => {
+            let v = op.status(Duration::from_secs(2));
+            op.close();
+            v
+        }
+        Err(e) if crate::operator::is_identity_error(&e) => {
+            return Err(e.context("cannot ask the master as the fleet's operator"));
+        }
+        Err(_) => None,
+    };
     if json_out {
         println!(
             "{}",

@@ -33,7 +33,7 @@ pub struct WatchArgs {
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(5..=60_000))]
     interval_ms: u64,
     /// How long to wait for the fleet to come up (its fleet.json), seconds.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, value_parser = crate::cli::wall_seconds)]
     wait_s: f64,
 }
 
@@ -255,6 +255,11 @@ pub fn watch(a: WatchArgs) -> Result<ExitCode> {
             Err(_) if dir.join("result.json").exists() => {
                 out.line(result_line(&dir), unix_ms())?;
                 return Ok(ExitCode::SUCCESS);
+            }
+            // A bad identity (a certificate of another authority, a key that is
+            // not its certificate's, a key others can read) never gets better.
+            Err(e) if crate::operator::is_identity_error(&e) => {
+                return Err(e.context("cannot watch the fleet as its operator"));
             }
             Err(e) if Instant::now() >= deadline => return Err(e),
             Err(_) => std::thread::sleep(tick),

@@ -139,6 +139,27 @@ pub fn check_dir(dir: &Path, who: &[Identity]) -> Result<()> {
     Ok(())
 }
 
+/// The robots a pki directory has certificates for (its `agent-ROBOT.pem` files).
+pub fn robots_in(dir: &Path) -> Result<Vec<String>> {
+    let mut robots: Vec<String> = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot read {}", dir.display()))?
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let robot = name.strip_prefix("agent-")?.strip_suffix(".pem")?;
+            Some(robot.to_string())
+        })
+        .collect();
+    robots.sort();
+    if robots.is_empty() {
+        bail!(
+            "{}: no agent-ROBOT.pem certificates (is it a directory `fleet pki make` wrote?)",
+            dir.display()
+        );
+    }
+    Ok(robots)
+}
+
 /// What a pki directory holds, for people.
 pub fn show_dir(dir: &Path) -> Result<String> {
     let mut out = String::new();

@@ -17,7 +17,7 @@ pub mod acl;
 pub mod make;
 
 pub use acl::{access_control, access_control_for};
-pub use make::{Identity, check_dir, identities, make_dir, show_dir};
+pub use make::{Identity, check_dir, identities, make_dir, robots_in, show_dir};
 
 /// The file name of a process's certificate and key in a pki directory.
 pub const MASTER: &str = "master";

@@ -59,6 +59,9 @@ pub enum End {
     MasterGaveUp(String),
     /// The run took too long.
     TimedOut(Duration),
+    /// The launcher was asked to stop by a signal (Ctrl-C: SIGINT; SIGTERM): an
+    /// operator's stop.
+    Interrupted(NixSignal),
 }
 
 impl End {
@@ -72,6 +75,17 @@ impl End {
                 format!("the master {exit} and its restart policy gives up")
             }
             End::TimedOut(t) => format!("the run did not finish within {} s", t.as_secs_f64()),
+            End::Interrupted(sig) => format!("stopped by the operator ({})", sig.as_str()),
+        }
+    }
+
+    /// The exit status `fleet run`/`fleet up` ends with for this end, when it is
+    /// not the run's own outcome: 128 + the signal's number for an operator's
+    /// signal (130 for Ctrl-C, 143 for SIGTERM).
+    pub fn exit_status(&self) -> Option<u8> {
+        match self {
+            End::Interrupted(sig) => Some(manyhands_telemetry::signals::exit_status(*sig)),
+            _ => None,
         }
     }
 
@@ -83,8 +97,18 @@ impl End {
             End::WorldDied(_) => json!({"by": "world", "why": self.reason()}),
             End::MasterGaveUp(_) => json!({"by": "master died", "why": self.reason()}),
             End::TimedOut(_) => json!({"by": "timeout", "why": self.reason()}),
+            End::Interrupted(sig) => {
+                json!({"by": "operator", "signal": sig.as_str(), "why": self.reason()})
+            }
         }
     }
+}
+
+/// Why the world stopped, as its `world-result.json` says (None: it wrote none).
+fn world_stopped(dir: &std::path::Path) -> Option<String> {
+    let bytes = std::fs::read(dir.join("world").join("world-result.json")).ok()?;
+    let v: Value = serde_json::from_slice(&bytes).ok()?;
+    v["stopped"].as_str().map(str::to_string)
 }
 
 /// The master's exit code when it ended a run that did not complete (aborted, or
@@ -120,6 +144,8 @@ pub struct Supervisor {
     pub leftovers: Vec<String>,
     down: bool,
     sampled_at: Instant,
+    /// Set by the launcher's SIGINT/SIGTERM handler: the operator's stop.
+    interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl std::fmt::Debug for Supervisor {
@@ -203,6 +229,7 @@ impl Supervisor {
             leftovers: Vec::new(),
             down: false,
             sampled_at: Instant::now(),
+            interrupt: None,
             plan,
         };
         // The world and the master first (`procs` begins with them); a fault that
@@ -254,6 +281,63 @@ impl Supervisor {
         }
     }
 
+    /// A process stopped (SIGSTOP) by someone else than a fault of the run is hung:
+    /// after the fleet's heartbeat deadline it is killed, and its end is handled as
+    /// any other (its restart policy; the world's death ends the run). Returns the
+    /// end when the frozen one was the world.
+    fn unfreeze(&mut self) -> Option<End> {
+        let deadline = Duration::from_millis(self.plan.manifest.heartbeat_deadline_ms);
+        let now = Instant::now();
+        for i in 0..self.procs.len() {
+            let sv = &mut self.procs[i];
+            let frozen = !sv.stopped && sv.pid().is_some_and(usage::is_stopped);
+            if !frozen {
+                sv.frozen_since = None;
+                continue;
+            }
+            let since = *sv.frozen_since.get_or_insert(now);
+            if now.saturating_duration_since(since) < deadline {
+                continue;
+            }
+            let name = sv.name.clone();
+            let why = format!(
+                "was stopped (SIGSTOP) from outside the run for {:.1} s: killed as hung",
+                now.saturating_duration_since(since).as_secs_f64()
+            );
+            if let Some(p) = sv.proc.as_mut() {
+                p.signal(NixSignal::SIGKILL);
+                p.wait(Duration::from_secs(5));
+            }
+            sv.frozen_since = None;
+            self.process_faults.push(format!("{name} {why}"));
+            self.record("killed", json!({"process": name, "why": why}));
+            if name == "world" {
+                self.procs[i].proc = None;
+                self.procs[i].last_exit = Some(why.clone());
+                return Some(End::WorldDied(why));
+            }
+        }
+        None
+    }
+
+    /// The operator's stop: SIGINT or SIGTERM to the launcher sets `flag` (its
+    /// handler is the caller's), and the run ends as [`End::Interrupted`].
+    pub fn stop_on(&mut self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+        self.interrupt = Some(flag);
+    }
+
+    fn interrupted(&self) -> Option<End> {
+        let flag = self.interrupt.as_ref()?;
+        flag.load(std::sync::atomic::Ordering::Relaxed).then(|| {
+            End::Interrupted(manyhands_telemetry::signals::received().unwrap_or(NixSignal::SIGTERM))
+        })
+    }
+
+    /// A second signal to the launcher: stop waiting, kill what is left.
+    fn hurried(&self) -> bool {
+        self.interrupt.is_some() && manyhands_telemetry::signals::count() >= 2
+    }
+
     /// Per process: CPU seconds over all its incarnations, and peak resident memory.
     pub fn usage(&self) -> Value {
         self.procs
@@ -287,10 +371,24 @@ impl Supervisor {
             if name == "world" {
                 self.procs[i].proc = None;
                 self.procs[i].last_exit = Some(exit.clone());
-                if status.success() {
+                // The world's one normal end: every controller finished, told to
+                // stop by the master, which is closing the run. Any other end
+                // (a signal, its maximum simulated time, an error) leaves the robots
+                // without their world: the run ends now, not at its timeout.
+                let stopped = world_stopped(&self.plan.dir);
+                if status.success()
+                    && stopped.as_deref() == Some(manyhands_world::runner::STOPPED_FINISHED)
+                {
                     continue;
                 }
-                return Ok(Some(End::WorldDied(exit)));
+                self.process_faults.push(match &stopped {
+                    Some(why) => format!("the world {exit}: {why}"),
+                    None => format!("the world {exit}"),
+                });
+                return Ok(Some(End::WorldDied(match stopped {
+                    Some(why) => format!("{exit} ({why})"),
+                    None => exit,
+                })));
             }
             if self.procs[i].restart_at.is_some() {
                 continue;
@@ -428,10 +526,16 @@ impl Supervisor {
             if self.down {
                 return Ok(End::Down);
             }
+            if let Some(end) = self.interrupted() {
+                return Ok(end);
+            }
             if Instant::now() >= deadline {
                 return Ok(End::TimedOut(self.plan.timeout));
             }
             self.sample_usage();
+            if let Some(end) = self.unfreeze() {
+                return Ok(end);
+            }
             self.watch_decisions();
             self.on_decisions();
             self.inject()?;
@@ -464,10 +568,13 @@ impl Supervisor {
         }
         self.clock.release();
         // The master first: it stops the run cleanly, and the agents leave on its stop.
+        // A second signal to the launcher meanwhile cuts every wait short.
+        let hurried = self.interrupt.is_some();
+        let hurry = move || hurried && manyhands_telemetry::signals::count() >= 2;
         if let Some(i) = self.index("master")
             && let Some(m) = self.procs[i].proc.as_mut()
         {
-            m.stop(Duration::from_secs(5));
+            m.stop_unless(Duration::from_secs(5), &hurry);
         }
         let agents: Vec<usize> = (0..self.procs.len())
             .filter(|&i| self.procs[i].program == "robot-agent")
@@ -475,15 +582,21 @@ impl Supervisor {
         let until = Instant::now() + Duration::from_secs(5);
         for &i in &agents {
             if let Some(a) = self.procs[i].proc.as_mut() {
-                a.wait(until.saturating_duration_since(Instant::now()));
-                a.stop(Duration::from_secs(3));
+                a.wait_unless(until.saturating_duration_since(Instant::now()), &hurry);
+                a.stop_unless(Duration::from_secs(3), &hurry);
             }
         }
         if let Some(i) = self.index("world")
             && let Some(w) = self.procs[i].proc.as_mut()
-            && w.wait(Duration::from_secs(10)).is_none()
+            && w.wait_unless(Duration::from_secs(10), &hurry).is_none()
         {
-            w.stop(Duration::from_secs(30));
+            w.stop_unless(Duration::from_secs(30), &hurry);
+        }
+        if self.hurried() {
+            self.record(
+                "hurried",
+                json!({"why": "a second signal: every process killed without waiting"}),
+            );
         }
         self.decisions = None;
         self.links.clear();

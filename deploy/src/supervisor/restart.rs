@@ -23,6 +23,8 @@ pub(crate) struct Supervised {
     pub restart_at: Option<Instant>,
     /// Frozen by a STOP fault (not an exit).
     pub stopped: bool,
+    /// Since when it has been seen stopped (SIGSTOP) by someone else than a fault.
+    pub frozen_since: Option<Instant>,
     pub last_exit: Option<String>,
     pub usage: Usage,
 }
@@ -59,6 +61,7 @@ impl Supervised {
             restarts: 0,
             restart_at: None,
             stopped: false,
+            frozen_since: None,
             last_exit: None,
             usage: Usage::default(),
         }
@@ -77,6 +80,7 @@ impl Supervised {
             self.netns.as_deref(),
         )?);
         self.stopped = false;
+        self.frozen_since = None;
         self.restart_at = None;
         Ok(())
     }
@@ -114,7 +118,15 @@ impl Supervised {
 pub fn describe(status: ExitStatus) -> String {
     use std::os::unix::process::ExitStatusExt;
     if let Some(code) = status.code() {
-        return format!("exited with {code}");
+        // 128 + N: the process ended itself because signal N asked it to.
+        let asked = (129..160)
+            .contains(&code)
+            .then(|| nix::sys::signal::Signal::try_from(code - 128).ok())
+            .flatten();
+        return match asked {
+            Some(sig) => format!("exited with {code} (asked to stop by {})", sig.as_str()),
+            None => format!("exited with {code}"),
+        };
     }
     match status.signal() {
         Some(sig) => {

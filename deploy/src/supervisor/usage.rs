@@ -23,6 +23,17 @@ pub fn usage_of(pid: u32) -> Option<(f64, u64)> {
     Some((ticks / hz, hwm))
 }
 
+/// Whether process `pid` is stopped (SIGSTOP, or a tracer's stop), from `/proc`.
+pub fn is_stopped(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|stat| {
+            let rest = stat.get(stat.rfind(')')? + 2..)?;
+            rest.chars().next()
+        })
+        .is_some_and(|state| matches!(state, 'T' | 't'))
+}
+
 /// One process's usage over its incarnations.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Usage {

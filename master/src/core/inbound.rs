@@ -16,9 +16,10 @@ use crate::recovery::{Plan, Recovery, SlotRecovery};
 use crate::refused::Reason;
 
 impl Core {
-    /// Bytes on key `key` that are not a message of the protocol.
-    pub fn on_bad(&mut self, key: &str, now: Instant) {
-        self.refuse(key, Reason::Garbage, now);
+    /// Bytes on key `key` that are not a message of the protocol (`why`: garbage,
+    /// or longer than its kind may be).
+    pub fn on_bad(&mut self, key: &str, why: Reason, now: Instant) {
+        self.refuse(key, why, now);
     }
 
     fn refuse(&mut self, key: &str, reason: Reason, now: Instant) {

@@ -28,7 +28,7 @@ use std::fmt;
 use serde::{Deserialize, Serialize};
 
 use super::FleetProgram;
-use crate::codec::{from_bytes, to_bytes};
+use crate::codec::{from_bytes, limit, to_bytes};
 
 /// First bytes of every `.fleet` file.
 pub const MAGIC: &[u8; 8] = b"MHFLEET\n";
@@ -239,7 +239,8 @@ fn decode_unverified(bytes: &[u8]) -> Result<(FleetProgram, ProgramHash), CodecE
     }
     let label =
         std::str::from_utf8(label).map_err(|e| CodecError::Label(format!("not UTF-8: {e}")))?;
-    let mut program: FleetProgram = from_bytes(payload).map_err(|e| CodecError::Payload(e.0))?;
+    let mut program: FleetProgram =
+        from_bytes::<_, { limit::PROGRAM }>(payload).map_err(|e| CodecError::Payload(e.0))?;
     if !program.task.name.is_empty() {
         return Err(CodecError::Payload(
             "the payload carries a task label, which belongs outside the hashed bytes".into(),

@@ -121,10 +121,18 @@ pub struct RefusedCounts {
 
 impl super::Message for Report {
     const KIND: super::Kind = super::Kind::Report;
+    const MAX_BYTES: usize = crate::codec::limit::REPORT;
+    fn decode_body(bytes: &[u8]) -> Result<Self, crate::codec::DecodeError> {
+        crate::codec::from_bytes::<Self, { crate::codec::limit::REPORT }>(bytes)
+    }
 }
 
 impl super::Message for Heartbeat {
     const KIND: super::Kind = super::Kind::Heartbeat;
+    const MAX_BYTES: usize = crate::codec::limit::HEARTBEAT;
+    fn decode_body(bytes: &[u8]) -> Result<Self, crate::codec::DecodeError> {
+        crate::codec::from_bytes::<Self, { crate::codec::limit::HEARTBEAT }>(bytes)
+    }
 }
 
 /// An agent's heartbeat.

@@ -2,10 +2,14 @@
 //! version) and the project's binary codec. Each message type carries its kind
 //! ([`Message`]), so a payload's header and its type cannot disagree. A golden-bytes
 //! test fails when the wire format changes by accident.
+//!
+//! Each kind has its own bound ([`Message::MAX_BYTES`], from
+//! [`crate::codec::limit`]): a payload longer than it is refused unread, and no
+//! length it announces is allocated beyond it.
 
 use bincode::{Decode, Encode};
 
-use crate::codec::{from_bytes, to_bytes};
+use crate::codec::{DecodeError, to_bytes};
 
 /// The protocol version this build speaks.
 pub const PROTOCOL_VERSION: u8 = 4;
@@ -14,6 +18,12 @@ pub const PROTOCOL_VERSION: u8 = 4;
 pub trait Message: Encode + Decode<()> {
     /// The header's kind byte for this type.
     const KIND: Kind;
+    /// The most this kind's body may hold, bytes, on the wire and decoded.
+    const MAX_BYTES: usize;
+    /// Decodes a body within [`Self::MAX_BYTES`] (each implementation calls
+    /// [`crate::codec::from_bytes`] with its own limit: a const generic cannot name
+    /// a trait's constant).
+    fn decode_body(bytes: &[u8]) -> Result<Self, DecodeError>;
 }
 
 /// Which message a payload carries.
@@ -54,7 +64,17 @@ pub enum WireError {
         /// Version found.
         found: u8,
     },
-    /// The body does not decode.
+    /// Longer than its kind may be: refused before decoding.
+    #[error("{len} bytes, over the limit of {max} for a {kind:?} message")]
+    Oversized {
+        /// The message's kind.
+        kind: Kind,
+        /// The body's length, bytes.
+        len: usize,
+        /// The kind's limit, bytes.
+        max: usize,
+    },
+    /// The body does not decode (or announces more than its kind's limit).
     #[error("malformed body: {0}")]
     Body(String),
 }
@@ -83,7 +103,15 @@ pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, WireError> {
     if bytes[3] != PROTOCOL_VERSION {
         return Err(WireError::Version { found: bytes[3] });
     }
-    from_bytes(&bytes[4..]).map_err(|e| WireError::Body(e.0))
+    let body = &bytes[4..];
+    if body.len() > T::MAX_BYTES {
+        return Err(WireError::Oversized {
+            kind,
+            len: body.len(),
+            max: T::MAX_BYTES,
+        });
+    }
+    T::decode_body(body).map_err(|e| WireError::Body(e.0))
 }
 
 #[cfg(test)]

@@ -153,10 +153,18 @@ pub fn sealed_by(key: &[u8; 32], d: &Decision) -> bool {
 
 impl super::Message for Decision {
     const KIND: super::Kind = super::Kind::Decision;
+    const MAX_BYTES: usize = crate::codec::limit::DECISION;
+    fn decode_body(bytes: &[u8]) -> Result<Self, crate::codec::DecodeError> {
+        crate::codec::from_bytes::<Self, { crate::codec::limit::DECISION }>(bytes)
+    }
 }
 
 impl super::Message for MasterBeat {
     const KIND: super::Kind = super::Kind::MasterBeat;
+    const MAX_BYTES: usize = crate::codec::limit::MASTER_BEAT;
+    fn decode_body(bytes: &[u8]) -> Result<Self, crate::codec::DecodeError> {
+        crate::codec::from_bytes::<Self, { crate::codec::limit::MASTER_BEAT }>(bytes)
+    }
 }
 
 /// The master's heartbeat on `mh/F/master/beat`.

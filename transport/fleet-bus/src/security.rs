@@ -5,7 +5,8 @@
 //! explicitly ([`Security::Insecure`]).
 //!
 //! Every file is checked before a session opens ([`TlsFiles::check`]): there, not
-//! deep inside zenoh, a missing, unreadable, expired or wrongly named certificate
+//! deep inside zenoh, a missing, unreadable, expired or wrongly named certificate,
+//! one not signed by the fleet's authority, or a key that is not the certificate's
 //! gets an error naming the file and the reason.
 
 use std::net::IpAddr;
@@ -167,6 +168,61 @@ fn check_key(path: &Path) -> Result<(), SecurityError> {
     Ok(())
 }
 
+/// The DER of a PEM certificate file (already read once by [`read_cert`]).
+fn cert_der(path: &Path) -> Result<Vec<u8>, SecurityError> {
+    let bytes = std::fs::read(path).map_err(|e| err(path, format!("cannot read: {e}")))?;
+    let (_, pem) = x509_parser::pem::parse_x509_pem(&bytes)
+        .map_err(|e| err(path, format!("not a PEM certificate: {e}")))?;
+    Ok(pem.contents)
+}
+
+/// `cert` was signed by `ca`'s key: the certificate belongs to this fleet.
+fn check_signed_by(cert: &Path, ca: &Path) -> Result<(), SecurityError> {
+    let (ca_der, cert_der) = (cert_der(ca)?, cert_der(cert)?);
+    let (_, ca_x) = X509Certificate::from_der(&ca_der)
+        .map_err(|e| err(ca, format!("not an X.509 certificate: {e}")))?;
+    let (_, c) = X509Certificate::from_der(&cert_der)
+        .map_err(|e| err(cert, format!("not an X.509 certificate: {e}")))?;
+    c.verify_signature(Some(ca_x.public_key())).map_err(|_| {
+        err(
+            cert,
+            format!(
+                "the certificate is not signed by the fleet's certificate authority {} \
+                 (it was issued by {:?}; the authority is {:?})",
+                ca.display(),
+                c.issuer().to_string(),
+                ca_x.subject().to_string()
+            ),
+        )
+    })
+}
+
+/// The private key `key` is the one `cert` certifies.
+fn check_key_matches(key: &Path, cert: &Path) -> Result<(), SecurityError> {
+    use rustls_pki_types::PrivateKeyDer;
+    use rustls_pki_types::pem::PemObject;
+    let der = PrivateKeyDer::from_pem_file(key)
+        .map_err(|e| err(key, format!("not a readable PEM private key: {e}")))?;
+    let signing = rustls::crypto::ring::sign::any_supported_type(&der)
+        .map_err(|e| err(key, format!("not a key this build can use: {e}")))?;
+    let cert_bytes = cert_der(cert)?;
+    let (_, c) = X509Certificate::from_der(&cert_bytes)
+        .map_err(|e| err(cert, format!("not an X.509 certificate: {e}")))?;
+    let certified = c.public_key().raw;
+    match signing.public_key() {
+        Some(spki) if spki.as_ref() == certified => Ok(()),
+        Some(_) => Err(err(
+            key,
+            format!(
+                "this private key is not the one {} certifies (a key and a certificate of \
+                 different identities, or of different `fleet pki make` runs)",
+                cert.display()
+            ),
+        )),
+        None => Err(err(key, "cannot tell the public half of this key")),
+    }
+}
+
 impl TlsFiles {
     /// The files of process `name` in a `fleet pki` directory.
     pub fn in_dir(dir: &Path, name: &str) -> TlsFiles {
@@ -218,7 +274,9 @@ impl TlsFiles {
                 ),
             ));
         }
+        check_signed_by(&self.cert, &self.ca)?;
         check_key(&self.key)?;
+        check_key_matches(&self.key, &self.cert)?;
         Ok(c)
     }
 }

@@ -104,6 +104,12 @@ pub fn config(role: &Role, security: &Security, lease_ms: u64) -> Result<Config,
     set("transport/link/tx/lease", &lease_ms.to_string())?;
     set("transport/link/tx/keep_alive", "4")?;
     set("queries_default_timeout", "3000")?;
+    // No peer makes this process hold more than one fleet program's worth of one
+    // message (zenoh's default is 1 GiB, reassembled before any decoder sees it).
+    set(
+        "transport/link/rx/max_message_size",
+        &MAX_MESSAGE_BYTES.to_string(),
+    )?;
     for (k, v) in crate::security::settings(security, matches!(role, Role::Router { .. })) {
         set(&k, &v)?;
     }
@@ -144,6 +150,11 @@ pub fn open_within(
         reason: e.to_string(),
     })
 }
+
+/// The longest message zenoh reassembles for this process, bytes: the largest
+/// payload of the protocol (a fleet program, fetched from the master) and its
+/// envelope.
+pub const MAX_MESSAGE_BYTES: usize = manyhands_shared::codec::limit::PROGRAM + (1 << 20);
 
 /// The fleet's link lease, ms: a frozen peer's liveliness token goes after about this.
 pub const LEASE_MS: u64 = 2000;

@@ -103,6 +103,11 @@ pub struct RunConfig {
     pub wall: Arc<dyn Clock>,
 }
 
+/// Why a run stopped when every controller had finished: the one normal end.
+pub const STOPPED_FINISHED: &str = "every controller finished";
+/// Why a run stopped when `stop` was set (a signal, whose name the process adds).
+pub const STOPPED_REQUESTED: &str = "stop requested";
+
 /// Runs the world until `stop` is set or `max_sim_s` passes, calling `stepped`
 /// after every step (the recording).
 pub fn run(
@@ -130,11 +135,11 @@ pub fn run(
             break "maximum simulated time reached";
         }
         if stop.load(Ordering::Relaxed) {
-            break "stop requested";
+            break STOPPED_REQUESTED;
         }
         if link.all_finished() {
             link.hold_finished(world);
-            break "every controller finished";
+            break STOPPED_FINISHED;
         }
         let paused =
             world_clock.pause_if_due(&mut link, world, cfg.breakpoint_timeout, stop, clock)?;
