@@ -18,7 +18,7 @@ use crate::refused::Reason;
 /// Why bytes on the fleet's keys were refused.
 fn reason(e: &WireError) -> Reason {
     match e {
-        WireError::Oversized { .. } => Reason::Oversized,
+        WireError::Oversized { .. } | WireError::Announces { .. } => Reason::Oversized,
         _ => Reason::Garbage,
     }
 }

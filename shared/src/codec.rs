@@ -37,8 +37,16 @@ pub mod limit {
 
 /// A payload did not decode.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct DecodeError(pub String);
+#[non_exhaustive]
+pub enum DecodeError {
+    /// Longer than the limit, or announcing a length beyond it: nothing of it was
+    /// allocated.
+    #[error("{0}")]
+    OverLimit(String),
+    /// Malformed: truncated, invalid, trailing bytes.
+    #[error("{0}")]
+    Malformed(String),
+}
 
 fn config() -> bincode::config::Configuration {
     bincode::config::standard()
@@ -53,20 +61,20 @@ pub fn to_bytes<T: Encode>(value: &T) -> Vec<u8> {
 /// longer input, any announced length beyond the limit, and trailing bytes.
 pub fn from_bytes<T: Decode<()>, const LIMIT: usize>(bytes: &[u8]) -> Result<T, DecodeError> {
     if bytes.len() > LIMIT {
-        return Err(DecodeError(format!(
+        return Err(DecodeError::OverLimit(format!(
             "{} bytes, over the limit of {LIMIT} for this payload",
             bytes.len()
         )));
     }
     let (v, used) =
         bincode::decode_from_slice(bytes, config().with_limit::<LIMIT>()).map_err(|e| match e {
-            bincode::error::DecodeError::LimitExceeded => DecodeError(format!(
+            bincode::error::DecodeError::LimitExceeded => DecodeError::OverLimit(format!(
                 "it announces more than the limit of {LIMIT} bytes for this payload"
             )),
-            e => DecodeError(e.to_string()),
+            e => DecodeError::Malformed(e.to_string()),
         })?;
     if used != bytes.len() {
-        return Err(DecodeError(format!(
+        return Err(DecodeError::Malformed(format!(
             "{} trailing bytes after the payload",
             bytes.len() - used
         )));
@@ -91,16 +99,23 @@ mod tests {
         // process ("memory allocation of 1099511627776 bytes failed").
         let bytes = varint_u64(1 << 40);
         let e = from_bytes::<String, { limit::REPORT }>(&bytes).expect_err("refused");
-        assert!(e.0.contains("announces more than the limit"), "{e}");
+        assert!(matches!(e, DecodeError::OverLimit(_)), "{e}");
+        assert!(
+            e.to_string().contains("announces more than the limit"),
+            "{e}"
+        );
         let e = from_bytes::<Vec<u64>, { limit::REPORT }>(&bytes).expect_err("refused");
-        assert!(e.0.contains("announces more than the limit"), "{e}");
+        assert!(matches!(e, DecodeError::OverLimit(_)), "{e}");
     }
 
     #[test]
     fn input_longer_than_the_limit_is_refused_unread() {
         let bytes = vec![0u8; 17];
         let e = from_bytes::<u8, 16>(&bytes).expect_err("refused");
-        assert!(e.0.contains("17 bytes, over the limit of 16"), "{e}");
+        assert!(
+            e.to_string().contains("17 bytes, over the limit of 16"),
+            "{e}"
+        );
     }
 
     #[test]

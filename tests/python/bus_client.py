@@ -7,7 +7,8 @@ Usage: bus_client.py PLAN_JSON
 PLAN_JSON: a list of steps, e.g.
   [{"open": {"endpoint": "tls/127.0.0.1:7447", "pki": "run/pki", "name": "operator",
              "timeout_ms": 3000}},
-   {"get": "mh/F/status"}, {"put": {"key": "mh/F/decision", "hex": "4d48"}}]
+   {"get": "mh/F/status"}, {"put": {"key": "mh/F/decision", "hex": "4d48"}},
+   {"put": {"key": "mh/F/report/R", "hex": "4d4852", "pad_to": 100000, "pad": 7}}]
 """
 import json
 import sys
@@ -36,7 +37,12 @@ def main() -> int:
                 out({"open": False, "error": str(e)})
                 return 0
         elif verb == "put":
-            session.put(arg["key"], bytes.fromhex(arg["hex"]))
+            payload = bytes.fromhex(arg["hex"])
+            # "pad_to": N pads the payload with byte "pad" to N bytes (a long message
+            # without a long command line).
+            if "pad_to" in arg:
+                payload += bytes([arg.get("pad", 0)]) * (arg["pad_to"] - len(payload))
+            session.put(arg["key"], payload)
             out({"put": arg["key"]})
         elif verb == "token":
             tokens.append(session.liveliness().declare_token(arg))

@@ -10,7 +10,8 @@
 //! - [`netns`]: two hosts as network namespaces;
 //! - [`unit`](mod@unit): systemd unit files read as systemd reads them;
 //! - [`studio`]: the teaching studio and one browser, for the studio's tests;
-//! - [`faults`]: a fault run through `fleet up` and what every fault run must show.
+//! - [`faults`]: a fault run through `fleet up` and what every fault run must show;
+//! - [`secured`]: a secured fleet driven by an independent bus client.
 //!
 //! The tests themselves are in `tests/`, one file per theme: the teacher
 //! (`teacher_*`, `teaching_data`, `pnml`, `formats_doc`), the world (`world`,
@@ -26,6 +27,7 @@ pub mod studio;
 pub mod unit;
 
 pub mod faults;
+pub mod secured;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};

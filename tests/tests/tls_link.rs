@@ -10,7 +10,7 @@
 
 use std::net::{IpAddr, Ipv4Addr};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use manyhands_deploy::pki::make::{Identity, make_dir};
@@ -170,4 +170,95 @@ fn a_tls_link_carries_traffic_both_ways_at_once_without_closing() {
     }
     eprintln!("{up_sent} messages up and {down_sent} down in {FLOOD:?}");
     assert_eq!(ups.load(Ordering::Relaxed), 1, "the token came up once");
+}
+
+/// Strangers' junk connections cost them, not everyone: upstream's accept loop
+/// slept 100 ms after each failed handshake, so twenty junk connections a second
+/// kept every new session out for as long as they came (and for tens of seconds
+/// after a burst). Here a router takes 50 junk connections a second — closed at
+/// once, random bytes, half a TLS record, silent ones held open — while new clients
+/// open their sessions; each gets in within the bound any client allows itself.
+#[test]
+fn junk_connections_keep_no_new_session_out() {
+    use std::io::Write;
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pki = dir.path().join("pki");
+    make_dir(
+        &pki,
+        "tlsjunk",
+        &[
+            Identity {
+                name: "router".into(),
+                listens_on: vec![IpAddr::V4(Ipv4Addr::LOCALHOST)],
+            },
+            Identity {
+                name: "client".into(),
+                listens_on: vec![],
+            },
+        ],
+    )
+    .expect("certificates");
+    let port = free_port();
+    let endpoint = format!("tls/127.0.0.1:{port}");
+    let _router = open(
+        &Role::Router {
+            listen: vec![endpoint.clone()],
+            acl: None,
+        },
+        &Security::Tls(TlsFiles::in_dir(&pki, "router")),
+    )
+    .expect("router");
+    let stop = Arc::new(AtomicBool::new(false));
+    let sent = Arc::new(AtomicU64::new(0));
+    let junk = {
+        let (stop, sent) = (stop.clone(), sent.clone());
+        std::thread::spawn(move || {
+            let mut held = Vec::new();
+            let mut n = 0u64;
+            // Bounded: at most 2,000 connections, whatever happens.
+            while !stop.load(Ordering::Relaxed) && n < 2_000 {
+                if let Ok(mut s) = std::net::TcpStream::connect(("127.0.0.1", port)) {
+                    match n % 4 {
+                        0 => {}
+                        1 => {
+                            let _ = s.write_all(&[n as u8; 97]);
+                        }
+                        2 => {
+                            let _ = s.write_all(&[0x16, 0x03, 0x01, 0x40, 0x00, 0x01]);
+                        }
+                        _ => {
+                            held.push(s);
+                            if held.len() > 8 {
+                                held.remove(0);
+                            }
+                        }
+                    }
+                }
+                n += 1;
+                sent.store(n, Ordering::Relaxed);
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            n
+        })
+    };
+    // Three clients, one after another, each while the flood goes on (a second of
+    // it first: upstream's loop was asleep by then).
+    for i in 0..3 {
+        let from = sent.load(Ordering::Relaxed);
+        wait_for(Duration::from_secs(20), "junk connections", || {
+            (sent.load(Ordering::Relaxed) >= from + 50).then_some(())
+        });
+        let client = manyhands_fleet_bus::open_within(
+            &Role::Client {
+                connect: vec![endpoint.clone()],
+            },
+            &Security::Tls(TlsFiles::in_dir(&pki, "client")),
+            Duration::from_secs(10),
+        )
+        .unwrap_or_else(|e| panic!("client {i} kept out by the junk: {e}"));
+        let _ = client.close().wait();
+    }
+    stop.store(true, Ordering::Relaxed);
+    let n = junk.join().expect("junk thread");
+    assert!(n >= 150, "the junk flowed meanwhile ({n} connections)");
 }

@@ -381,14 +381,13 @@ impl Supervisor {
                 {
                     continue;
                 }
-                self.process_faults.push(match &stopped {
-                    Some(why) => format!("the world {exit}: {why}"),
-                    None => format!("the world {exit}"),
-                });
-                return Ok(Some(End::WorldDied(match stopped {
-                    Some(why) => format!("{exit} ({why})"),
-                    None => exit,
-                })));
+                // Its own words add to the exit status unless they only repeat
+                // the signal.
+                let why = stopped
+                    .filter(|w| !w.starts_with(manyhands_world::runner::STOPPED_REQUESTED))
+                    .map_or(exit.clone(), |w| format!("{exit} ({w})"));
+                self.process_faults.push(format!("the world {why}"));
+                return Ok(Some(End::WorldDied(why)));
             }
             if self.procs[i].restart_at.is_some() {
                 continue;

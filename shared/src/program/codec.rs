@@ -239,8 +239,8 @@ fn decode_unverified(bytes: &[u8]) -> Result<(FleetProgram, ProgramHash), CodecE
     }
     let label =
         std::str::from_utf8(label).map_err(|e| CodecError::Label(format!("not UTF-8: {e}")))?;
-    let mut program: FleetProgram =
-        from_bytes::<_, { limit::PROGRAM }>(payload).map_err(|e| CodecError::Payload(e.0))?;
+    let mut program: FleetProgram = from_bytes::<_, { limit::PROGRAM }>(payload)
+        .map_err(|e| CodecError::Payload(e.to_string()))?;
     if !program.task.name.is_empty() {
         return Err(CodecError::Payload(
             "the payload carries a task label, which belongs outside the hashed bytes".into(),

@@ -74,7 +74,16 @@ pub enum WireError {
         /// The kind's limit, bytes.
         max: usize,
     },
-    /// The body does not decode (or announces more than its kind's limit).
+    /// The body announces a length beyond its kind's limit: refused before that
+    /// much was allocated.
+    #[error("a {kind:?} message whose body {why}")]
+    Announces {
+        /// The message's kind.
+        kind: Kind,
+        /// What it announced.
+        why: String,
+    },
+    /// The body does not decode.
     #[error("malformed body: {0}")]
     Body(String),
 }
@@ -111,7 +120,10 @@ pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, WireError> {
             max: T::MAX_BYTES,
         });
     }
-    T::decode_body(body).map_err(|e| WireError::Body(e.0))
+    T::decode_body(body).map_err(|e| match e {
+        DecodeError::OverLimit(why) => WireError::Announces { kind, why },
+        e => WireError::Body(e.to_string()),
+    })
 }
 
 #[cfg(test)]
@@ -145,6 +157,35 @@ mod tests {
         );
         let back: Decision = decode(&bytes).expect("round trip");
         assert_eq!(back, d);
+    }
+
+    /// A red-team find: a 45-byte report on an agent's own key, whose robot name
+    /// announces 2^40 bytes, aborted the master ("memory allocation of
+    /// 1099511627776 bytes failed"). Each kind now refuses it before allocating.
+    #[test]
+    fn a_45_byte_message_announcing_a_terabyte_is_refused_unallocated() {
+        fn bomb(kind: Kind) -> Vec<u8> {
+            let mut b = vec![b'M', b'H', kind as u8, PROTOCOL_VERSION];
+            b.extend_from_slice(&[7; 32]);
+            b.push(253);
+            b.extend_from_slice(&(1u64 << 40).to_le_bytes());
+            b
+        }
+        let r = bomb(Kind::Report);
+        assert_eq!(r.len(), 45);
+        for e in [
+            decode::<crate::protocol::Report>(&r).expect_err("refused"),
+            decode::<crate::protocol::Heartbeat>(&bomb(Kind::Heartbeat)).expect_err("refused"),
+            decode::<Decision>(&bomb(Kind::Decision)).expect_err("refused"),
+        ] {
+            assert!(matches!(e, WireError::Announces { .. }), "{e}");
+        }
+        let mut long = vec![b'M', b'H', Kind::Report as u8, PROTOCOL_VERSION];
+        long.resize(4 + crate::codec::limit::REPORT + 1, 0);
+        assert!(matches!(
+            decode::<crate::protocol::Report>(&long),
+            Err(WireError::Oversized { .. })
+        ));
     }
 
     #[test]
