@@ -67,17 +67,46 @@ pub fn clean_dir(dir: &Path) -> std::io::Result<Option<Cleaned>> {
     let why = format!(
         "the launcher (fleet, pid {pid}) died before the run ended; its processes died with it"
     );
-    let journal = crate::result::from_run_dir(dir);
+    let program = std::fs::read(dir.join("task.fleet"))
+        .ok()
+        .and_then(|b| manyhands_shared::program::decode_program(&b).ok());
+    let journal = program
+        .as_ref()
+        .and_then(|(p, _)| crate::result::from_journal(&dir.join("journal.mhj"), p).ok());
+    let world: Value = std::fs::read(dir.join("world").join("world-result.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .unwrap_or(json!({"error": "the world wrote no result (it died with the launcher)"}));
+    // Every field a result documents (docs/formats.md §13), whatever ended the run:
+    // what is not known is null or empty, never missing.
+    let j = journal.unwrap_or_default();
     let result = json!({
-        "success": false,
+        "task": program.as_ref().map(|(p, _)| json!(p.task)),
+        "program_hash": program.as_ref().map(|(_, h)| h.to_hex()),
         "run_id": run,
-        "program_completed": journal.as_ref().and_then(|j| j.closed.as_ref().map(|c| c.0)),
+        "success": false,
+        "world_success": world["success"],
+        "program_completed": j.closed.as_ref().map(|c| c.0),
         "closed_reason": why,
         "ended": {"by": "launcher died", "why": why},
-        "faults": journal.as_ref().map(|j| j.faults.clone()).unwrap_or_default(),
-        "states": journal.as_ref().map(|j| json!(j.states)).unwrap_or(json!([])),
+        "faults_not_fired": [],
+        "sim_time_s": world["timing"]["sim_s"],
+        "wall_time_s": null,
+        "security": state["security"]["mode"],
+        "robots": program.as_ref().map(|(p, _)| crate::run::robots_json(p)).unwrap_or(json!([])),
+        "states": j.states,
+        "authorizations": j.authorizations,
+        "holds": j.holds,
+        "holding": j.holding,
+        "faults": j.faults,
+        "handovers": j.handovers,
+        "supervisor": [],
+        "launcher": state,
+        "resources": {},
+        "leftovers_removed": removed,
         "cleaned_up": removed,
-        "supervisor": state,
+        "journal": {"records": j.records, "sequence_ok": j.sequence_ok, "torn": j.torn, "masters": j.masters, "closed": j.closed, "error": null},
+        "world": world,
     });
     manyhands_shared::fsutil::write_atomic(
         &dir.join("result.json"),

@@ -252,6 +252,15 @@ pub fn run_trial(
     })
 }
 
+/// The program's robots as a result lists them.
+pub fn robots_json(program: &FleetProgram) -> Value {
+    program
+        .robots
+        .iter()
+        .map(|r| json!({"id": r.id, "type": r.robot_type, "role": r.role}))
+        .collect()
+}
+
 fn assemble_result(sup: &Supervisor, hash: &ProgramHash, end: &End, wall_s: f64) -> Value {
     let dir = &sup.plan.dir;
     let program = &sup.plan.program;
@@ -290,7 +299,8 @@ fn assemble_result(sup: &Supervisor, hash: &ProgramHash, end: &End, wall_s: f64)
         "faults_not_fired": not_fired,
         "sim_time_s": world["timing"]["sim_s"],
         "wall_time_s": wall_s,
-        "robots": program.robots.iter().map(|r| json!({"id": r.id, "type": r.robot_type, "role": r.role})).collect::<Vec<_>>(),
+        "security": sup.state()["security"]["mode"],
+        "robots": robots_json(program),
         "states": journal.states,
         "authorizations": journal.authorizations,
         "holds": journal.holds,

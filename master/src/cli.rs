@@ -201,7 +201,7 @@ fn endpoint_ip(e: &str) -> Option<std::net::IpAddr> {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     if matches!(cli.command, Command::Run(_)) {
-        manyhands_telemetry::init("master");
+        manyhands_telemetry::init_router("master");
     }
     let r = match cli.command {
         Command::Run(a) => run_master(*a),

@@ -4,6 +4,13 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
+/// Tokens of sessions that have not joined kept per robot, at most: a robot's own
+/// certificate could declare any number (a red-team pass declared 1,000).
+pub const MAX_UNJOINED_TOKENS: usize = 8;
+/// Incarnations remembered per robot (to tell an old one's message from a made-up
+/// one), at most.
+pub const MAX_ISSUED_KEPT: usize = 64;
+
 /// One robot as the master sees it.
 #[derive(Debug, Clone, Default)]
 pub struct RobotInfo {
@@ -81,6 +88,9 @@ impl Registry {
         r.incarnation = incarnation;
         r.session = session.to_string();
         if !r.issued.contains(&incarnation) {
+            if r.issued.len() == MAX_ISSUED_KEPT {
+                r.issued.remove(0);
+            }
             r.issued.push(incarnation);
         }
         r.report_seq = 0;

@@ -60,6 +60,8 @@ pub struct Master {
     clock: Arc<dyn Clock>,
     token: Option<LivelinessToken>,
     last_beat: Option<Instant>,
+    /// The access control's denials last said in the log: when, how many.
+    acl_logged: (Option<Instant>, u64),
     /// Where the launcher writes why it stops the run, before it signals.
     stop_reason_file: Option<PathBuf>,
 }
@@ -115,6 +117,7 @@ impl Master {
             clock,
             token: None,
             last_beat: None,
+            acl_logged: (None, 0),
             stop_reason_file: None,
             cfg,
         };
@@ -226,6 +229,32 @@ impl Master {
         }
     }
 
+    /// One line per [`ACL_LOG_INTERVAL`] at most says what the bus's access control
+    /// denied since the last one (a flood of forgeries must not flood the log).
+    fn log_acl(&mut self, now: Instant) {
+        let (at, said) = self.acl_logged;
+        if at.is_some_and(|t| now.saturating_duration_since(t) < ACL_LOG_INTERVAL) {
+            return;
+        }
+        let d = manyhands_telemetry::acl::denials();
+        if d.total == said {
+            return;
+        }
+        self.acl_logged = (Some(now), d.total);
+        let top: Vec<String> =
+            d.by.iter()
+                .take(8)
+                .map(|(what, n)| format!("{what} ×{n}"))
+                .collect();
+        tracing::warn!(
+            run = %self.cfg.fleet,
+            "the bus's access control denied {} message(s) since the last summary ({} in all): {}",
+            d.total - said,
+            d.total,
+            top.join("; ")
+        );
+    }
+
     fn handle(&mut self, m: In, now: Instant) {
         match m {
             In::Report(key, r, at) => self.core.on_report(&key, r, at),
@@ -233,7 +262,10 @@ impl Master {
             In::Bad(key, why) => self.core.on_bad(&key, why, now),
             In::Robot(robot, rtype, zid, up) => self.core.on_token(&robot, &rtype, &zid, up, now),
             In::Status(q) => {
-                let body = crate::status::json(&self.core, now).to_string();
+                let mut status = crate::status::json(&self.core, now);
+                let acl = manyhands_telemetry::acl::denials();
+                status["acl_denied"] = serde_json::json!({"total": acl.total, "by": acl.by});
+                let body = status.to_string();
                 let _ = q.reply(q.key_expr().clone(), body).wait();
             }
             In::Program(q) => {
@@ -286,6 +318,7 @@ impl Master {
             self.core.tick(now).map_err(anyhow::Error::msg)?;
             self.carry_out()?;
             self.beat(now);
+            self.log_acl(now);
             self.journal.check()?;
             if let Some((completed, reason)) = self.core.done() {
                 let at = *done_at.get_or_insert(now);
@@ -296,6 +329,9 @@ impl Master {
         }
     }
 }
+
+/// How often the access control's denials are summarised in the log, at most.
+const ACL_LOG_INTERVAL: Duration = Duration::from_secs(5);
 
 /// A fault's `EPOCH:N` from environment variable `name` (None: unset or not that).
 fn fault_at(name: &str) -> Option<(u32, u64)> {

@@ -18,8 +18,10 @@
 //!
 //! Layout: this file holds [`init`], the JSON trace layer and the field names;
 //! [`console`] the terminal commands' logging; [`signals`] SIGTERM and SIGINT as a
-//! flag the loops check, the same in every process.
+//! flag the loops check, the same in every process; [`acl`] the bus router's
+//! access-control denials, counted.
 
+pub mod acl;
 pub mod console;
 pub mod signals;
 
@@ -125,6 +127,16 @@ where
 /// Sets up tracing for fleet process `process` (`world`, `master`, `agent-lift-1`,
 /// …): logs on stderr filtered by [`process_filter`], and the JSON trace.
 pub fn init(process: &str) {
+    init_with(process, false);
+}
+
+/// As [`init`], and counts what the bus's access control denies ([`acl`]): for the
+/// process that routes the fleet's bus (the master).
+pub fn init_router(process: &str) {
+    init_with(process, true);
+}
+
+fn init_with(process: &str, count_acl: bool) {
     let stderr = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
         .with_ansi(std::io::stderr().is_terminal())
@@ -132,5 +144,6 @@ pub fn init(process: &str) {
     let _ = tracing_subscriber::registry()
         .with(stderr)
         .with(trace_layer(process))
+        .with(count_acl.then(acl::layer))
         .try_init();
 }

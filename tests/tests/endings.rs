@@ -203,6 +203,34 @@ fn a_killed_launcher_is_cleaned_up_by_the_next_fleet_command() {
     assert_eq!(r["success"], false);
     assert_eq!(r["ended"]["by"], "launcher died");
     assert!(r["cleaned_up"].as_array().is_some_and(|c| !c.is_empty()));
+    // Every field a result documents, whatever ended the run.
+    let documented = documented_result();
+    let missing: Vec<&String> = documented
+        .as_object()
+        .expect("an object")
+        .keys()
+        .filter(|k| r.get(k.as_str()).is_none())
+        .collect();
+    assert!(missing.is_empty(), "fields missing: {missing:?}");
+    assert_eq!(r["security"], "mtls");
+    assert_eq!(
+        r["robots"].as_array().map(Vec::len),
+        Some(2),
+        "{:#}",
+        r["robots"]
+    );
+}
+
+/// The example `result.json` of docs/formats.md §13.
+fn documented_result() -> serde_json::Value {
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/formats.md"))
+            .expect("docs/formats.md");
+    let start = doc.find("```json formats:result").expect("the example");
+    let body = &doc[start..];
+    let body = &body[body.find('\n').expect("a line") + 1..];
+    let end = body.find("```").expect("its end");
+    serde_json::from_str(&body[..end]).expect("the example parses")
 }
 
 fn read_json_opt(p: &Path) -> Option<serde_json::Value> {

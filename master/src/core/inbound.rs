@@ -57,16 +57,33 @@ impl Core {
         }
         let r = self.registry.entry(robot);
         if up {
-            if !r.tokens.iter().any(|s| s == session) {
-                r.tokens.push(session.to_string());
+            if r.tokens.iter().any(|s| s == session) {
+                return;
             }
             if r.robot_type.is_empty() {
                 r.robot_type = robot_type.to_string();
             }
-            self.effects.push(Effect::Journal(Event::RobotUp {
-                robot: robot.into(),
-                robot_type: robot_type.into(),
-            }));
+            // A token of a session that has not joined (yet: an agent declares its
+            // token before its `Joined` arrives) is kept, a bounded few per robot,
+            // the oldest such going first; it reaches the journal only once its
+            // session is admitted (`on_joined`).
+            let joined = r.session == session;
+            if !joined
+                && r.tokens.iter().filter(|t| **t != r.session).count()
+                    >= crate::registry::MAX_UNJOINED_TOKENS
+                && let Some(i) = r.tokens.iter().position(|t| *t != r.session)
+            {
+                r.tokens.remove(i);
+                self.refuse(&format!("alive/robot/{robot}"), Reason::ForeignToken, now);
+            }
+            let r = self.registry.entry(robot);
+            r.tokens.push(session.to_string());
+            if joined {
+                self.effects.push(Effect::Journal(Event::RobotUp {
+                    robot: robot.into(),
+                    robot_type: robot_type.into(),
+                }));
+            }
             return;
         }
         r.tokens.retain(|s| s != session);
@@ -377,6 +394,12 @@ impl Core {
                 // It is heard now: its first heartbeat may come after this.
                 info.last_heartbeat = Some(at);
                 self.effects.push(Effect::Journal(Event::Report(r.clone())));
+                if info.tokens.iter().any(|t| t == session) {
+                    self.effects.push(Effect::Journal(Event::RobotUp {
+                        robot: r.robot.clone(),
+                        robot_type: robot_type.into(),
+                    }));
+                }
                 tracing::info!(robot = %r.robot, incarnation = inc, "admitted");
                 inc
             }

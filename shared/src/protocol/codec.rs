@@ -167,6 +167,10 @@ mod tests {
         fn bomb(kind: Kind) -> Vec<u8> {
             let mut b = vec![b'M', b'H', kind as u8, PROTOCOL_VERSION];
             b.extend_from_slice(&[7; 32]);
+            if kind == Kind::Decision {
+                // epoch 1, seq 1, then `in_reply_to: Some((robot, …))`.
+                b.extend_from_slice(&[1, 1, 1]);
+            }
             b.push(253);
             b.extend_from_slice(&(1u64 << 40).to_le_bytes());
             b

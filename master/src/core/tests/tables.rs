@@ -503,3 +503,38 @@ fn a_decision_lost_on_its_way_is_sent_again_and_the_run_ends() {
         }
     }
 }
+
+// --- what a peer can make the master keep -----------------------------------------
+
+#[test]
+fn made_up_liveliness_tokens_of_a_robot_neither_reach_the_journal_nor_grow_its_table() {
+    // A red-team pass declared 1,000 tokens with made-up sessions from one agent's
+    // certificate: each added a `RobotUp` record. Only the joined session's token is
+    // journalled now, and a robot keeps a bounded few others.
+    let mut w = World::new(policy(5_000, false), false);
+    w.advance(300);
+    let ups = |w: &World| {
+        w.disk
+            .iter()
+            .filter(|e| matches!(e, Event::RobotUp { .. }))
+            .count()
+    };
+    let before = ups(&w);
+    let now = w.now();
+    for i in 0..1_000 {
+        w.core
+            .on_token("t-0", "lift", &format!("forged{i:04}"), true, now);
+    }
+    w.advance(50);
+    assert_eq!(ups(&w), before, "no forged token reached the journal");
+    let tokens = w.core.registry().get("t-0").expect("t-0").tokens.len();
+    assert!(
+        tokens <= crate::registry::MAX_UNJOINED_TOKENS + 1,
+        "{tokens} tokens kept"
+    );
+    assert_eq!(
+        w.core.refused().foreign_token,
+        1_000 - crate::registry::MAX_UNJOINED_TOKENS as u64
+    );
+    completes(&mut w);
+}
