@@ -34,7 +34,8 @@ pub enum PipelineError {
     States(#[from] StatesError),
     /// Neither a states file nor states inside the demonstration.
     #[error(
-        "{demo}: no states given: pass --states FILE (or import the demonstration with its states)"
+        "{demo}: no states given: propose them with `teacher segment {demo} --out states.toml`, \
+         check them, then pass --states states.toml (or import the demonstration with its states)"
     )]
     NoStates {
         /// The demonstration.
@@ -93,6 +94,10 @@ impl Taught {
         states: Option<&Path>,
     ) -> Result<Taught, PipelineError> {
         let loaded = load_demo(demo, frames)?;
+        // A demonstration directory brings its own states file, as `fleet run` and
+        // the studio take it.
+        let dir_states = demo.is_dir().then(|| demo.join("states.toml"));
+        let states = states.or(dir_states.as_deref().filter(|p| p.exists()));
         let (states, origin) = match states {
             Some(p) => (load_states(p)?, p.display().to_string()),
             None => match &loaded.embedded_states {

@@ -287,8 +287,13 @@ fn pace_slows_a_lockstep_manifest_to_the_factor_asked() {
         &["--pace", "0"],
         Duration::from_secs(60),
     );
-    assert_eq!(o.code(), Some(1), "{}", o.stderr);
-    assert!(o.stderr.contains("--pace 0: rtf"), "{}", o.stderr);
+    // Refused as the command line is read (a usage error), with the range.
+    assert_eq!(o.code(), Some(2), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("'--pace <RTF>'") && o.stderr.contains("from 0.001 to 1000"),
+        "{}",
+        o.stderr
+    );
 }
 
 #[test]

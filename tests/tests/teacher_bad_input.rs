@@ -227,3 +227,45 @@ fn state_outside_the_recording_is_refused() {
         &["outside the recording"],
     );
 }
+
+/// A glove log written in seconds where the column says milliseconds: refused
+/// with the rate seen and what was likely meant, not taught as a 7-second task
+/// done in 7 ms.
+#[test]
+fn times_in_seconds_are_refused_as_a_rate_no_glove_has() {
+    let rows: Vec<String> = (0..200)
+        .map(|k| row(k as f64 * 0.035, "right", "0.1", "1"))
+        .collect();
+    let text = format!("{HEADER}\n{}\n", rows.join("\n"));
+    csv_case(
+        "seconds.csv",
+        &text,
+        &[
+            "the right hand's samples are 0.035",
+            "28571 samples a second",
+            "Are the times in seconds?",
+        ],
+    );
+}
+
+/// A demonstration directory is taken wherever a glove log is: its glove.csv,
+/// frames.csv and states.toml.
+#[test]
+fn a_demonstration_directory_is_taken_by_classify() {
+    let dir = tempfile::tempdir().expect("dir");
+    let demo = dir.path().join("demo");
+    let d = demo.to_str().expect("utf-8");
+    teacher(&["synth", "--task", "task1", "--out", d]).assert_success();
+    let o = teacher(&["classify", d, "--json"]);
+    o.assert_success();
+    assert!(o.stdout.contains("\"style\""), "{}", o.stdout);
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).expect("dir");
+    let o = teacher(&["classify", empty.to_str().expect("utf-8")]);
+    assert_eq!(o.code(), Some(1));
+    assert!(
+        o.stderr.contains("a directory without glove.csv"),
+        "{}",
+        o.stderr
+    );
+}

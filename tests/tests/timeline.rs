@@ -379,6 +379,27 @@ fn timeline_of_a_fault_marks_it_and_shows_the_resumed_state() {
         holds.iter().any(|h| h["to_s"].is_number()),
         "a hold that ended: {holds:#?}"
     );
+    // The hold begins where the world saw lift-2's controller die (its record's
+    // hold, "controller dead"), not at lift-2's last report before (its pull-out
+    // began long before the kill).
+    let dead_s = result["world"]["robots"]
+        .as_array()
+        .and_then(|rs| rs.iter().find(|r| r["id"] == "lift-2"))
+        .and_then(|r| r["holds"].as_array())
+        .and_then(|hs| hs.iter().find(|h| h["reason"] == "controller dead"))
+        .and_then(|h| h["from_tick"].as_f64())
+        .map(|tick| tick * 0.01)
+        .unwrap_or_else(|| {
+            panic!(
+                "the world's record of lift-2's death: {:#}",
+                result["world"]["robots"]
+            )
+        });
+    let first = holds[0]["from_s"].as_f64().expect("from_s");
+    assert!(
+        (first - dead_s).abs() <= 0.011,
+        "the drawn hold starts at {first} s, the world saw the death at {dead_s} s"
+    );
     let spans = t["spans"].as_array().expect("spans");
     let pull = spans
         .iter()

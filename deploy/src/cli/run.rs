@@ -126,6 +126,15 @@ fn manifest_of(a: &RunArgs) -> Result<Manifest> {
                     a.task
                 );
             }
+            if a.scene.is_none() && !d.join("scene.toml").exists() {
+                bail!(
+                    "{}: this demonstration has no scene.toml: give --scene (task1 … task4 \
+                     for a paper scene, or a scene file; docs/formats.md §7), or put a \
+                     scene.toml in {}",
+                    a.task,
+                    d.display()
+                );
+            }
             m.demo = Some(d);
         }
     }
@@ -326,11 +335,7 @@ pub fn run_watched(p: &Prepared, trial: &Trial, what: &str, up: impl FnOnce()) -
         if sup.events.len() > seen {
             seen = sup.events.len();
             if let Some(e) = sup.events.last() {
-                progress.note(&format!(
-                    "— {} {}",
-                    e["event"].as_str().unwrap_or("?"),
-                    e["detail"]
-                ));
+                progress.note(&format!("— {}", event_words(e)));
             }
         }
         Ok(())
@@ -400,7 +405,9 @@ pub fn exit_of(o: &Outcome) -> ExitCode {
     }
 }
 
-/// Prints a run's result for people.
+/// Prints a run's result for people: the verdict, the states in the order they
+/// began (robot time), the faults, what the supervisor did in sentences, and how to
+/// draw the timeline.
 pub fn print_result(r: &Value, dir: &Path) {
     let verdict = if r["success"].as_bool() == Some(true) {
         "success"
@@ -416,7 +423,19 @@ pub fn print_result(r: &Value, dir: &Path) {
             .as_str()
             .unwrap_or("the master did not close the run"),
     );
-    for s in r["states"].as_array().into_iter().flatten() {
+    let mut states: Vec<&Value> = r["states"].as_array().into_iter().flatten().collect();
+    // Robots that start together (a joint start) in one order every run.
+    states.sort_by(|a, b| {
+        let key = |s: &Value| {
+            (
+                s["start_s"].as_f64().unwrap_or(f64::MAX),
+                s["robot"].as_str().unwrap_or("").to_string(),
+            )
+        };
+        let (ka, kb) = (key(a), key(b));
+        ka.0.total_cmp(&kb.0).then_with(|| ka.1.cmp(&kb.1))
+    });
+    for s in states {
         println!(
             "  {:<10} {:<26} {:>7.2} – {}",
             s["robot"].as_str().unwrap_or("?"),
@@ -432,12 +451,54 @@ pub fn print_result(r: &Value, dir: &Path) {
         println!("  fault: {}", f.as_str().unwrap_or("?"));
     }
     for e in r["supervisor"].as_array().into_iter().flatten() {
-        println!(
-            "  supervisor at {:.2} s: {} {}",
-            e["t_s"].as_f64().unwrap_or(0.0),
-            e["event"].as_str().unwrap_or("?"),
-            e["detail"]
-        );
+        let at = match e["robot_s"].as_f64() {
+            Some(t) => format!("at {t:.2} s robot time"),
+            None => format!("at {:.2} s wall time", e["t_s"].as_f64().unwrap_or(0.0)),
+        };
+        println!("  {at}: {}", event_words(e));
     }
     println!("run directory: {}", dir.display());
+    println!(
+        "timeline: `fleet timeline {}` draws who waited for whom",
+        dir.display()
+    );
+}
+
+/// A supervisor's event in words.
+pub fn event_words(e: &Value) -> String {
+    let d = &e["detail"];
+    let s = |k: &str| d[k].as_str().unwrap_or("?").to_string();
+    match e["event"].as_str().unwrap_or("?") {
+        "exited" => match d["restart"].as_u64() {
+            Some(n) => format!(
+                "{} {}; restarting it in {} ms (restart {n})",
+                s("process"),
+                s("exit"),
+                d["restart_in_ms"]
+            ),
+            None => format!("{} {}; not restarted", s("process"), s("exit")),
+        },
+        "restarted" => format!("{} restarted (restart {})", s("process"), d["restart"]),
+        "killed" => format!("{} {}", s("process"), s("why")),
+        "signalled" => format!(
+            "sent {} to {} ({}{})",
+            s("signal"),
+            s("process"),
+            s("origin"),
+            d["in_state"]
+                .as_str()
+                .map(|st| format!(", in {st}"))
+                .unwrap_or_default()
+        ),
+        "continued" => format!("{} continued (SIGCONT)", s("process")),
+        "partitioned" => format!(
+            "cut {} off the bus for {} s ({})",
+            s("robot"),
+            d["for_s"],
+            s("origin")
+        ),
+        "healed" => format!("{}'s link back", s("robot")),
+        "hurried" => s("why"),
+        other => format!("{other} {d}"),
+    }
 }

@@ -62,6 +62,37 @@ fn without_clocks(v: &Value) -> Value {
     }
 }
 
+/// What differs from `a` to `b`, by slash-separated path, into `out` (a value
+/// that is gone is `null`).
+fn diff(a: &Value, b: &Value, path: &str, out: &mut Map<String, Value>) {
+    let at = |k: &str| {
+        if path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{path}/{k}")
+        }
+    };
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            for (k, v) in y {
+                diff(x.get(k).unwrap_or(&Value::Null), v, &at(k), out);
+            }
+            for k in x.keys().filter(|k| !y.contains_key(*k)) {
+                out.insert(at(k), Value::Null);
+            }
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+            for (i, (u, v)) in x.iter().zip(y).enumerate() {
+                diff(u, v, &at(&i.to_string()), out);
+            }
+        }
+        _ if a != b => {
+            out.insert(path.to_string(), b.clone());
+        }
+        _ => {}
+    }
+}
+
 fn phase(s: &Value) -> Option<&str> {
     s["status"]["phase"].as_str()
 }
@@ -159,11 +190,19 @@ impl Deriver {
                 .and_then(|rs| rs.iter().find(|b| b["id"] == r["id"]));
             self.robot_events(r, before, &mut out);
         }
+        // The whole status once; then only what changed in it (clocks aside), by
+        // path: `{"robots/1/health": "silent"}`.
         let shape = without_clocks(s);
-        if self.last_shape.as_ref() != Some(&shape) {
-            out.push(json!({"event": "status", "status": s}));
-            self.last_shape = Some(shape);
+        match &self.last_shape {
+            None => out.push(json!({"event": "status", "status": s})),
+            Some(before) if *before != shape => {
+                let mut changes = Map::new();
+                diff(before, &shape, "", &mut changes);
+                out.push(json!({"event": "changed", "changes": changes}));
+            }
+            Some(_) => {}
         }
+        self.last_shape = Some(shape);
         self.last = Some(s.clone());
         out
     }
@@ -350,22 +389,27 @@ mod tests {
             vec![robot("lift-1", 0, Some(("approach", 0)), 0, false)],
             &[],
         ));
-        assert_eq!(kinds(&e), ["state", "status"]);
+        assert_eq!(kinds(&e), ["state", "changed"]);
         assert_eq!(e[0]["state"], "approach");
+        // Only what changed, by path, not the whole status again.
+        assert_eq!(
+            e[1]["changes"],
+            json!({"robots/0/state": "approach", "robots/0/state_index": 0})
+        );
         let e = d.changes(&status(
             "running",
             false,
             vec![robot("lift-1", 0, Some(("approach", 0)), 1, false)],
             &[],
         ));
-        assert_eq!(kinds(&e), ["step", "status"]);
+        assert_eq!(kinds(&e), ["step", "changed"]);
         let e = d.changes(&status(
             "running",
             false,
             vec![robot("lift-1", 0, None, 0, false)],
             &[],
         ));
-        assert_eq!(kinds(&e), ["wait", "status"]);
+        assert_eq!(kinds(&e), ["wait", "changed"]);
         assert_eq!(
             (&e[0]["after"], &e[0]["next"]),
             (&json!("approach"), &json!("grasp"))
@@ -376,7 +420,7 @@ mod tests {
             vec![robot("lift-1", 0, None, 0, true)],
             &[],
         ));
-        assert_eq!(kinds(&e), ["phase", "done", "status"]);
+        assert_eq!(kinds(&e), ["phase", "done", "changed"]);
     }
 
     #[test]
@@ -400,9 +444,9 @@ mod tests {
         let r = || vec![robot("a", 0, Some(("x", 0)), 0, false)];
         d.changes(&status("running", false, r(), &[]));
         let e = d.changes(&status("recovering", true, r(), &["a lost"]));
-        assert_eq!(kinds(&e), ["phase", "hold", "fault", "status"]);
+        assert_eq!(kinds(&e), ["phase", "hold", "fault", "changed"]);
         assert_eq!(e[2]["fault"], "a lost");
         let e = d.changes(&status("running", false, r(), &["a lost"]));
-        assert_eq!(kinds(&e), ["phase", "resume", "status"]);
+        assert_eq!(kinds(&e), ["phase", "resume", "changed"]);
     }
 }

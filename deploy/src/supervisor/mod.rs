@@ -261,11 +261,14 @@ impl Supervisor {
         self.procs.iter().position(|p| p.name == name)
     }
 
+    /// Records what the supervisor did: at wall time `t_s` since the launch and robot
+    /// time `robot_s` (the world's clock; what the run's other times count).
     fn record(&mut self, what: &str, detail: Value) {
         let t = self.started.elapsed().as_secs_f64();
+        let robot_s = self.clock.now_ns().map(|ns| ns as f64 / 1e9);
         tracing::info!(run = %self.plan.run, %what, %detail, "supervisor");
         self.events
-            .push(json!({"t_s": t, "event": what, "detail": detail}));
+            .push(json!({"t_s": t, "robot_s": robot_s, "event": what, "detail": detail}));
     }
 
     /// Samples every local process's CPU time and peak memory, every 50 ms (a

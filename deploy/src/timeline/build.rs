@@ -4,7 +4,10 @@
 //! - an authorization opens a synchronization point; the robots' start reports
 //!   close its waits and open their states' bars, completions close the bars;
 //! - a hold and the next resume bound a hold band; a fault is a mark on its robot's
-//!   row, at the robot time of the last report before it;
+//!   row. A decision and a fault carry no robot time of their own: they are placed
+//!   at the first report after them (the held robots' `Holding` reports, which come
+//!   at once), not at the last one before — a robot killed in a long state made its
+//!   last report long before its loss;
 //! - a resynchronisation is a mark too, and re-enters its robot into a state
 //!   without a start report (the agent resumes it where the journal says): a bar
 //!   still open goes on, marked resumed; a state that never got its start report
@@ -48,6 +51,9 @@ struct Walk<'a> {
     served: BTreeMap<u16, String>,
     /// Robots resynchronised and not yet caught up.
     resuming: BTreeMap<String, Resuming>,
+    /// Marks and holds (by index) waiting for the robot time of the next report.
+    unplaced_marks: Vec<usize>,
+    unplaced_holds: Vec<usize>,
 }
 
 /// Builds the timeline of `entries` (a journal) against `program`; `world` is the
@@ -64,6 +70,8 @@ pub fn build(program: &FleetProgram, entries: &[Entry], world: Option<&Value>) -
         last_s: 0.0,
         served: BTreeMap::new(),
         resuming: BTreeMap::new(),
+        unplaced_marks: Vec::new(),
+        unplaced_holds: Vec::new(),
     };
     for e in entries {
         match &e.event {
@@ -71,21 +79,12 @@ pub fn build(program: &FleetProgram, entries: &[Entry], world: Option<&Value>) -
             Event::SlotServed { slot, robot } => w.served(*slot, robot),
             Event::Report(r) => {
                 let now = r.time_ns as f64 / 1e9;
+                w.place(now);
                 w.last_s = w.last_s.max(now);
                 w.report(&r.robot, now, &r.kind);
             }
-            Event::Fault { robot, reason } => w.t.marks.push(Mark {
-                at_s: w.last_s,
-                robot: robot.clone(),
-                kind: MarkKind::Fault,
-                text: reason.clone(),
-            }),
-            Event::Lost { robot, reason, .. } => w.t.marks.push(Mark {
-                at_s: w.last_s,
-                robot: Some(robot.clone()),
-                kind: MarkKind::Fault,
-                text: reason.clone(),
-            }),
+            Event::Fault { robot, reason } => w.fault(robot.clone(), reason),
+            Event::Lost { robot, reason, .. } => w.fault(Some(robot.clone()), reason),
             _ => {}
         }
     }
@@ -106,19 +105,48 @@ impl Walk<'_> {
             .map_or_else(|| format!("state {state}"), str::to_string)
     }
 
+    /// A fault of `robot`, placed at the next report.
+    fn fault(&mut self, robot: Option<String>, reason: &str) {
+        self.unplaced_marks.push(self.t.marks.len());
+        self.t.marks.push(Mark {
+            at_s: self.last_s,
+            robot,
+            kind: MarkKind::Fault,
+            text: reason.to_string(),
+        });
+    }
+
+    /// A report at robot time `now` places the faults and holds before it (a
+    /// restarted agent's report before its first frame, at 0, places nothing).
+    fn place(&mut self, now: f64) {
+        if now < self.last_s {
+            return;
+        }
+        for i in self.unplaced_marks.drain(..) {
+            self.t.marks[i].at_s = now;
+        }
+        for i in self.unplaced_holds.drain(..) {
+            self.t.holds[i].from_s = now;
+        }
+    }
+
     fn decision(&mut self, seq: u64, kind: &DecisionKind) {
         match kind {
             DecisionKind::Authorize(list) => self.authorize(seq, list),
-            DecisionKind::Hold { reason } => self.t.holds.push(Hold {
-                from_s: self.last_s,
-                to_s: None,
-                reason: reason.clone(),
-            }),
+            DecisionKind::Hold { reason } => {
+                self.unplaced_holds.push(self.t.holds.len());
+                self.t.holds.push(Hold {
+                    from_s: self.last_s,
+                    to_s: None,
+                    reason: reason.clone(),
+                });
+            }
             DecisionKind::Resume => {
                 // A resume ends every hold still open (a hold said again for a
                 // robot taken back, or a restarted master's hold over a loss's).
+                self.unplaced_holds.clear();
                 for h in self.t.holds.iter_mut().filter(|h| h.to_s.is_none()) {
-                    h.to_s = Some(self.last_s);
+                    h.to_s = Some(self.last_s.max(h.from_s));
                 }
             }
             DecisionKind::Resync {
@@ -496,7 +524,11 @@ mod tests {
         let kinds: Vec<MarkKind> = t.marks.iter().map(|m| m.kind).collect();
         assert_eq!(kinds, [MarkKind::Fault, MarkKind::Resync]);
         assert_eq!(t.holds.len(), 1);
-        assert_eq!((t.holds[0].from_s, t.holds[0].to_s), (12.83, Some(13.1)));
+        // From lift-1's first report after the hold (its `Holding`), not its last
+        // report before.
+        assert_eq!(t.holds[0].from_s, 13.1);
+        assert_eq!(t.holds[0].to_s, Some(13.1));
+        assert_eq!(t.marks[0].at_s, 13.1, "the loss where the fleet noticed it");
         assert!(
             t.summary()
                 .contains("began when resynchronised after a fault")

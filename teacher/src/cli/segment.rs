@@ -49,6 +49,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let truth = load_states(truth_path)?;
     validate_states(&truth, &demo.data, &truth_path.display().to_string())?;
     let c = compare(&truth, &proposal, &demo.data);
+    if let Some(out) = &a.out {
+        // Said on stderr: stdout is the comparison (JSON with --json).
+        eprintln!("wrote {} ({} states)", out.display(), proposal.states.len());
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&c)?);
         return Ok(ExitCode::SUCCESS);

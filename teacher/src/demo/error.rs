@@ -75,6 +75,30 @@ pub enum DemoError {
         /// The line of the time before it.
         prev_line: u64,
     },
+    /// A hand's samples come at a rate no glove has: most likely times in seconds
+    /// (or microseconds) where the column says milliseconds.
+    #[error(
+        "{path}: the {hand} hand's samples are {median_ms:.3} ms apart (the median of {samples}), \
+         {rate_hz:.0} samples a second; a glove samples every {min_ms}–{max_ms} ms. {hint}"
+    )]
+    ImplausibleRate {
+        /// The file.
+        path: String,
+        /// Which hand.
+        hand: String,
+        /// The median time between its samples, as written, ms.
+        median_ms: f64,
+        /// What that rate is, Hz.
+        rate_hz: f64,
+        /// How many samples it has.
+        samples: usize,
+        /// The shortest plausible interval, ms.
+        min_ms: f64,
+        /// The longest plausible interval, ms.
+        max_ms: f64,
+        /// What was most likely meant.
+        hint: String,
+    },
     /// A teaching-data MCAP file is truncated, corrupt or not ours.
     #[error("{path}: {reason}")]
     Mcap {

@@ -92,7 +92,55 @@ pub fn read_glove_csv<R: Read>(reader: R, origin: &str) -> Result<GloveLog, Demo
             what: "no samples (only a header)".into(),
         });
     }
+    for (hand, samples) in [(Hand::Left, &log.left), (Hand::Right, &log.right)] {
+        check_rate(hand, samples.iter().map(|s| s.t_ms), origin)?;
+    }
     Ok(log)
+}
+
+/// The shortest plausible time between two samples of one glove, ms (2 kHz).
+pub const MIN_SAMPLE_INTERVAL_MS: f64 = 0.5;
+/// The longest plausible typical time between two samples, ms (2 Hz; a gap of one
+/// hand may be longer, its median may not).
+pub const MAX_SAMPLE_INTERVAL_MS: f64 = 500.0;
+/// Samples a hand needs before its rate is judged.
+const RATE_SAMPLES: usize = 8;
+
+/// Refuses a hand whose median sample interval no glove has (docs/formats.md §1).
+fn check_rate(hand: Hand, t_ms: impl Iterator<Item = f64>, origin: &str) -> Result<(), DemoError> {
+    let t: Vec<f64> = t_ms.collect();
+    if t.len() < RATE_SAMPLES {
+        return Ok(());
+    }
+    let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    dt.sort_by(f64::total_cmp);
+    let median = dt[dt.len() / 2];
+    if (MIN_SAMPLE_INTERVAL_MS..=MAX_SAMPLE_INTERVAL_MS).contains(&median) {
+        return Ok(());
+    }
+    let hint = if median < MIN_SAMPLE_INTERVAL_MS {
+        format!(
+            "Are the times in seconds? t_ms is milliseconds: {} would be {} ms.",
+            t[1],
+            t[1] * 1000.0
+        )
+    } else {
+        format!(
+            "Are the times in microseconds? t_ms is milliseconds: {} would be {} ms.",
+            t[1],
+            t[1] / 1000.0
+        )
+    };
+    Err(DemoError::ImplausibleRate {
+        path: origin.into(),
+        hand: hand.to_string(),
+        median_ms: median,
+        rate_hz: 1000.0 / median,
+        samples: t.len(),
+        min_ms: MIN_SAMPLE_INTERVAL_MS,
+        max_ms: MAX_SAMPLE_INTERVAL_MS,
+        hint,
+    })
 }
 
 /// Where each of [`REQUIRED_COLUMNS`] is in the header, or which are missing.

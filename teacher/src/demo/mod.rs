@@ -89,6 +89,22 @@ fn read_head(f: &mut File, buf: &mut [u8]) -> std::io::Result<usize> {
 /// CSVs are read streaming from the files; an MCAP is read whole (its reader needs
 /// the summary at the end before the messages).
 pub fn load_demo(path: &Path, frames: Option<&Path>) -> Result<Demo, DemoError> {
+    // A demonstration directory (what `teacher synth` writes, what `fleet run` and
+    // the studio take): its glove.csv, with its frames.csv when there is one.
+    if path.is_dir() {
+        let glove = path.join("glove.csv");
+        if !glove.exists() {
+            return Err(DemoError::Io {
+                path: path.display().to_string(),
+                reason: "a directory without glove.csv: give a glove CSV, a teaching-data \
+                         MCAP, or a demonstration directory (glove.csv, frames.csv, states.toml)"
+                    .into(),
+            });
+        }
+        let dir_frames = path.join("frames.csv");
+        let frames = frames.or(dir_frames.exists().then_some(dir_frames.as_path()));
+        return load_demo(&glove, frames);
+    }
     let mut file = open(path)?;
     let mut head = [0u8; MCAP_MAGIC.len()];
     let n = read_head(&mut file, &mut head).map_err(io_error(path))?;

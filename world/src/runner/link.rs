@@ -334,6 +334,14 @@ impl<'p> Link<'p> {
         })
     }
 
+    /// Whether controllers died and none is left alive: nobody answers, so the
+    /// lockstep world goes at the wall clock's pace until one is back, as the real
+    /// one would, rather than racing through its simulated time (to its end, before
+    /// the master had decided what the deaths mean).
+    pub(super) fn nobody_alive(&self) -> bool {
+        self.robots.iter().any(|l| l.dead) && self.robots.iter().all(|l| l.dead || !l.attached)
+    }
+
     /// Holds the robot of every controller that said it is done (the run's last
     /// tick: the record shows each held where its controller left it).
     pub(super) fn hold_finished(&mut self, world: &mut World) {

@@ -197,11 +197,12 @@ fn tick(
         }
     };
     // A lagging controller is not waited for, but the world does not race ahead of
-    // it either: while one lags — or holds its robot because its master is silent —
+    // it either: while one lags — or holds its robot because its master is silent,
+    // or every controller is dead —
     // lockstep ticks go at wall-clock pace (a frozen agent meets a world moving as
     // the real one would). Answers are still read meanwhile: a lagging controller
     // that answers this tick is waited for again from the next.
-    if matches!(cfg.mode, ClockMode::Lockstep) && link.any_lagging() {
+    if matches!(cfg.mode, ClockMode::Lockstep) && (link.any_lagging() || link.nobody_alive()) {
         link.serve_until(world, tick, pacer.lagging_due(), stop)?;
     }
     pacer.ticked(clock.now());
