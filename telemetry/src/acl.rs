@@ -1,8 +1,13 @@
 //! Access-control denials counted: zenoh's router drops what its access control
 //! denies and says so only in TRACE events of its `access_control` module. This
 //! layer listens to those events alone (its own filter; the process's logs are not
-//! made any louder) and counts every denial by identity, action and key, in a table
-//! of bounded size, for the master's status and its rate-limited summary line.
+//! made any louder) and counts every denied *ingress data message* — a put, delete,
+//! query or reply a peer sent and was refused — by identity (its certificate's
+//! common name), action and key, in a table of bounded size, for the master's
+//! status and its rate-limited summary line. Egress denials (the router not
+//! forwarding to a peer that may not see it) and denied declarations (zenoh checks
+//! each declaration against every kind in its interest protocol) are routine and
+//! not counted.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -14,6 +19,11 @@ use tracing_subscriber::filter::Targets;
 
 /// The zenoh module whose events say what the access control decided.
 pub const TARGET: &str = "zenoh::net::routing::interceptor::access_control";
+/// The data messages whose denial is counted. zenoh also checks every
+/// declaration of a peer against each kind of declaration as part of its interest
+/// protocol (a liveliness subscriber is checked as a queryable and a token too),
+/// so denied declarations are routine and not counted.
+const DATA: [&str; 4] = ["Put ", "Delete ", "Query ", "Reply "];
 /// The most (identity, action, key) entries kept; the rest are counted together.
 pub const MAX_ENTRIES: usize = 256;
 /// Where denials beyond [`MAX_ENTRIES`] distinct entries are counted.
@@ -50,13 +60,17 @@ fn parse(message: &str) -> Option<(String, String)> {
         .strip_prefix("Using cached result: ")
         .unwrap_or(message);
     let (who, what) = message.split_once(" is unauthorized to ")?;
+    if !what.contains("(ingress)") || !DATA.iter().any(|d| what.starts_with(d)) {
+        return None;
+    }
     let mut subjects = SUBJECTS.lock().unwrap_or_else(|p| p.into_inner());
     let who = match who.split_once(" on ") {
         Some((zid, subject)) => {
+            let name = common_name(subject).unwrap_or(subject).to_string();
             if subjects.len() < MAX_ENTRIES || subjects.contains_key(zid) {
-                subjects.insert(zid.to_string(), subject.to_string());
+                subjects.insert(zid.to_string(), name.clone());
             }
-            subject.to_string()
+            name
         }
         None => subjects
             .get(who)
@@ -64,6 +78,32 @@ fn parse(message: &str) -> Option<(String, String)> {
             .unwrap_or_else(|| who.to_string()),
     };
     Some((who, what.to_string()))
+}
+
+/// Learns the zenoh session id → certificate name an uncached decision shows, for
+/// the cached ones, which name only the session.
+fn learn(m: &str) {
+    let Some((who, _)) = m
+        .split_once(" is unauthorized to ")
+        .or_else(|| m.split_once(" is authorized to "))
+    else {
+        return;
+    };
+    let Some((zid, subject)) = who.split_once(" on ") else {
+        return;
+    };
+    let name = common_name(subject).unwrap_or(subject).to_string();
+    let mut subjects = SUBJECTS.lock().unwrap_or_else(|p| p.into_inner());
+    if subjects.len() < MAX_ENTRIES || subjects.contains_key(zid) {
+        subjects.insert(zid.to_string(), name);
+    }
+}
+
+/// The certificate's common name in zenoh's words for a subject
+/// (`Interface(lo)+CertCommonName(agent-lift-1)+Transport(Tls)+…`).
+fn common_name(subject: &str) -> Option<&str> {
+    let rest = subject.split_once("CertCommonName(")?.1;
+    rest.split_once(')').map(|(cn, _)| cn)
 }
 
 fn count(message: &str) {
@@ -101,13 +141,37 @@ impl Visit for Message {
 
 struct Counter;
 
+thread_local! {
+    /// The key whose permissions zenoh is computing on this thread (its cache of
+    /// a declared key expression): the decisions that follow for that key are the
+    /// computation's, not messages of a peer, and are not counted.
+    static CACHING: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Takes one event of zenoh's access control, in order on its thread.
+fn on_message(m: &str) {
+    if let Some(rest) = m.strip_prefix("ACL (ingress): caching permissions for `") {
+        let key = rest.split('`').next().unwrap_or("").to_string();
+        CACHING.with(|c| *c.borrow_mut() = Some(key));
+        return;
+    }
+    let cached = m.starts_with("Using cached result: ");
+    let key = m.rsplit(" on ").next().unwrap_or("");
+    let computing = !cached && CACHING.with(|c| c.borrow().as_deref() == Some(key));
+    learn(m);
+    if !computing {
+        CACHING.with(|c| *c.borrow_mut() = None);
+        if m.contains(" is unauthorized to ") {
+            count(m);
+        }
+    }
+}
+
 impl<S: tracing::Subscriber> Layer<S> for Counter {
     fn on_event(&self, event: &tracing::Event<'_>, _: tracing_subscriber::layer::Context<'_, S>) {
         let mut m = Message::default();
         event.record(&mut m);
-        if m.0.contains(" is unauthorized to ") {
-            count(&m.0);
-        }
+        on_message(&m.0);
     }
 }
 
@@ -124,14 +188,26 @@ mod tests {
     use super::*;
 
     #[test]
-    fn both_phrasings_are_counted_under_the_subject() {
-        count("a1b2 on agent-lift-1 is unauthorized to Put on mh/f/decision");
-        count("Using cached result: a1b2 is unauthorized to Put on mh/f/decision");
-        count("Using cached result: ffee is unauthorized to Put on mh/f/decision");
-        count("a1b2 on agent-lift-1 is authorized to Put on mh/f/report/lift-1");
+    fn both_phrasings_of_ingress_denials_are_counted_under_the_subject() {
+        // A cache computed for a declared key: not a message of the peer.
+        on_message("ACL (ingress): caching permissions for `mh/f/decision` ...");
+        on_message(
+            "a1b2 on Interface(lo)+CertCommonName(agent-lift-1)+Transport(Tls)+a1b2 is \
+             unauthorized to Put (ingress) on mh/f/decision",
+        );
+        on_message("Using cached result: a1b2 is unauthorized to Put (ingress) on mh/f/decision");
+        // A put on a key never declared: checked without a cache.
+        on_message(
+            "a1b2 on Interface(lo)+CertCommonName(agent-lift-1)+Transport(Tls)+a1b2 is \
+             unauthorized to Put (ingress) on mh/f/report/lift-2",
+        );
+        on_message("Using cached result: ffee is unauthorized to Put (ingress) on mh/f/decision");
+        on_message("a1b2 on agent-lift-1 is authorized to Put (ingress) on mh/f/report/lift-1");
+        on_message("a1b2 on agent-lift-1 is unauthorized to Declare Subscriber (egress) on mh/f/x");
         let d = denials();
-        assert_eq!(d.total, 3);
-        assert_eq!(d.by["agent-lift-1: Put on mh/f/decision"], 2);
-        assert_eq!(d.by["ffee: Put on mh/f/decision"], 1);
+        assert_eq!(d.total, 3, "{d:?}");
+        assert_eq!(d.by["agent-lift-1: Put (ingress) on mh/f/decision"], 1);
+        assert_eq!(d.by["agent-lift-1: Put (ingress) on mh/f/report/lift-2"], 1);
+        assert_eq!(d.by["ffee: Put (ingress) on mh/f/decision"], 1);
     }
 }

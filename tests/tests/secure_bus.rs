@@ -155,6 +155,18 @@ fn a_robot_reaches_only_its_keys(f: &Fleet, hash: ProgramHash) {
         "another robot's report never arrives"
     );
     assert_eq!(refused_on(&counted, &f.key("heartbeat/lift-2")), 0);
+    // What the access control dropped is counted by identity, action and key.
+    let denied = &counted["acl_denied"];
+    let by = denied["by"].as_object().expect("acl_denied.by");
+    let forged_report = format!("agent-lift-1: Put (ingress) on {}", f.key("report/lift-2"));
+    assert!(
+        by.get(&forged_report).and_then(Value::as_u64) >= Some(1),
+        "the denied put on lift-2's key is counted as lift-1's: {denied:#}"
+    );
+    assert!(
+        by.keys().any(|k| k.contains(&f.key("decision"))),
+        "the forged decisions are counted: {denied:#}"
+    );
     for r in counted["robots"].as_array().expect("robots") {
         assert_eq!(r["health"], "ok", "{r}");
         let a = &r["refused"];
