@@ -103,6 +103,11 @@ pub fn json(c: &Core, now: Instant) -> Value {
             (SlotRecovery::Unconfirmed { .. }, _) => "unconfirmed",
             (_, None) => "absent",
             (_, Some(r)) if r.incarnation == 0 => "absent",
+            // A robot that finished its program may stop talking: it is done, not
+            // silent.
+            _ if c.coordinator().done(slot as u16) && matches!(c.phase(), Phase::Done { .. }) => {
+                "done"
+            }
             (_, Some(r)) if !r.present(now, deadline) => "silent",
             (_, Some(_)) => "ok",
         };

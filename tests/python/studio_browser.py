@@ -37,6 +37,7 @@ from studio_page import (
     READ_FRAME_CODE,
     Person,
     Shots,
+    assert_speaks_to_a_person,
     current_frame,
     drag,
     frame_times,
@@ -82,6 +83,8 @@ def check_plots(page, result):
     assert len(plots) == 6, plots
     for p in plots:
         assert p["points"] > 10 and p["pixels"] > 2000, f"plot {p} drew nothing"
+        # From the first paint, two points per pixel column as drawn, not a guess.
+        assert p["asked"] >= 1.9 * p["width"] > 0, f"plot {p} was fetched for another width"
     result["plots"] = plots
 
 
@@ -129,6 +132,7 @@ def teach(a):
         result["first_render_s"] = round(time.monotonic() - t_open, 3)
         shots(page, "opened")
         check_plots(page, result)
+        assert_speaks_to_a_person(page, "a normal load")
         check_seek(page, shots, frames, result)
         assert page.locator(".state").count() == 0, "no states before the proposal"
         assert page.locator("#questions").is_hidden(), "no questions before there are states"
@@ -155,6 +159,7 @@ def teach(a):
         page.wait_for_selector("#questions", state="hidden")
         page.wait_for_selector("#verdict.ok")
         verdict = page.text_content("#verdict")
+        assert_speaks_to_a_person(page, "taught")
         result["person"] = {"actions": len(person.actions), "what": person.actions, "seconds": round(person.seconds(), 2)}
         shots(page, "taught")
         check_drag_saves(page, d, frames, result)

@@ -4,6 +4,7 @@ conditions, reading the frame-coded video back from a canvas, positions on the
 plots and lanes, and counting a scripted person's actions."""
 
 import os
+import re
 import subprocess
 import tempfile
 import time
@@ -52,7 +53,8 @@ PLOT_PIXELS = """() => [...document.querySelectorAll('.plot')].map(p => {
   const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
   let n = 0;
   for (let i = 3; i < d.length; i += 4) if (d[i] > 0) n++;
-  return {hand: p.dataset.hand, kind: p.dataset.kind, pixels: n, points: Number(p.dataset.points || 0)};
+  return {hand: p.dataset.hand, kind: p.dataset.kind, pixels: n, points: Number(p.dataset.points || 0),
+          asked: Number(p.dataset.asked || 0), width: p.querySelector('.u-over').getBoundingClientRect().width};
 })"""
 
 
@@ -68,7 +70,34 @@ def launch(p, viewport=(1400, 1000)):
     page = ctx.pages[0] if ctx.pages else ctx.new_page()
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
+    console = []
+    page.on("console", lambda m: console.append(f"{m.type}: {m.text}") if m.type == "error" else None)
+    CONSOLE[id(page)] = console
     return ctx, page, errors
+
+
+# The console errors of each page launch() made (a failed request shows there).
+CONSOLE = {}
+
+# A command-line flag in the page's words: `--states`, `--flipped`.
+FLAG = re.compile(r"(^|[\s(`'\"])--[a-z][a-z-]+")
+
+
+def assert_speaks_to_a_person(page, what):
+    """Nothing in the console's errors (a 4xx on a normal load is one) and no
+    command-line flag in the page's text: the page says what to do on the page."""
+    console = CONSOLE.get(id(page), [])
+    assert not console, f"{what}: errors in the console: {console}"
+    # The equivalent command a view shows on purpose (`code.command`) is not a
+    # message to the person.
+    text = page.evaluate("""() => {
+      const b = document.body.cloneNode(true);
+      b.querySelectorAll('code.command').forEach(e => e.remove());
+      return b.innerText || b.textContent;
+    }""")
+    m = FLAG.search(text)
+    assert m is None, f"{what}: a command-line flag in the page: …{text[max(0, m.start() - 80):m.end() + 40]}…"
+
 
 
 class Shots:

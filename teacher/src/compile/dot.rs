@@ -46,16 +46,30 @@ pub fn event_summary(e: &StopEvent) -> String {
     match e {
         StopEvent::Contact => "contact".into(),
         StopEvent::Reached => "reached".into(),
-        StopEvent::Value { sensor, cmp, value } => format!("{sensor:?} {cmp:?} {value:.3}"),
-        StopEvent::Changed { sensor, by } => format!("{sensor:?} {by:+.3}"),
+        // The sensors by the names the mapping uses (`lift_height`, with its unit).
+        StopEvent::Value { sensor, cmp, value } => {
+            let (name, unit) = sensor.name_and_unit();
+            let op = match cmp {
+                manyhands_shared::program::Cmp::AtLeast => "≥",
+                manyhands_shared::program::Cmp::AtMost => "≤",
+            };
+            format!("{name} {op} {value:.3} {unit}")
+        }
+        StopEvent::Changed { sensor, by } => {
+            let (name, unit) = sensor.name_and_unit();
+            format!("{name} changed by {by:+.3} {unit}")
+        }
         StopEvent::ForceAbove { newtons } => format!("force ≥ {newtons:.0} N"),
         StopEvent::ForceBelow { newtons } => format!("force ≤ {newtons:.0} N"),
         StopEvent::Distance { metres } => format!("distance ≤ {metres:.2} m"),
         StopEvent::Timeout { ms } => format!("after {:.1} s", *ms as f64 / 1000.0),
-        StopEvent::Stalled { sensor, within, ms } => format!(
-            "{sensor:?} still ±{within:.3} for {:.1} s",
-            *ms as f64 / 1000.0
-        ),
+        StopEvent::Stalled { sensor, within, ms } => {
+            let (name, unit) = sensor.name_and_unit();
+            format!(
+                "{name} still ±{within:.3} {unit} for {:.1} s",
+                *ms as f64 / 1000.0
+            )
+        }
         StopEvent::AnyOf { events } => events
             .iter()
             .map(event_summary)
@@ -141,35 +155,88 @@ pub fn to_dot(p: &FleetProgram) -> String {
             }
         }
     }
-    // The coordination net itself.
+    // The coordination net itself, laid out per robot: each robot's places and its
+    // own transitions in a column of their own, joint starts and signals between
+    // them; every label inside its node (outside labels overlap at this size).
     let _ = writeln!(out, "  subgraph cluster_net {{");
     let _ = writeln!(
         out,
         "    label=\"coordination net (condition/event Petri net)\"; style=dashed;"
     );
-    for (i, place) in p.net.places.iter().enumerate() {
-        let marked = p.net.initial.contains(&(i as u32));
-        let shape = match place.kind {
-            PlaceKind::Signal => "circle, width=0.25, fixedsize=true",
-            _ => "circle, width=0.35, fixedsize=true",
+    let state = |r: u16, s: u16| {
+        p.state_name(r, s)
+            .map_or_else(|| format!("state {s}"), str::to_string)
+    };
+    let owner_of_place = |k: &PlaceKind| match k {
+        PlaceKind::Ready { robot, .. } | PlaceKind::Active { robot, .. } => Some(*robot),
+        _ => None,
+    };
+    let owner_of_transition = |k: &TransitionKind| match k {
+        TransitionKind::Finish { robot, .. } => Some(*robot),
+        TransitionKind::Start { members } if members.len() == 1 => Some(members[0].0),
+        TransitionKind::Start { .. } => None,
+    };
+    let place_line = |i: usize| {
+        let place = &p.net.places[i];
+        let marked = if p.net.initial.contains(&(i as u32)) {
+            "● "
+        } else {
+            ""
         };
-        let _ = writeln!(
-            out,
-            "    p{i} [shape={shape}, label=\"{}\", xlabel=\"{}\", fontsize=7];",
-            if marked { "●" } else { "" },
-            esc(&place.name)
-        );
+        let label = match place.kind {
+            PlaceKind::Ready { robot, state: st } => format!("{marked}ready\\n{}", esc(&state(robot, st))),
+            PlaceKind::Active { robot, state: st } => format!("{marked}in\\n{}", esc(&state(robot, st))),
+            _ => format!("{marked}{}", esc(&place.name)),
+        };
+        format!("    p{i} [shape=ellipse, label=\"{label}\", fontsize=8, margin=\"0.02,0.01\"];")
+    };
+    let transition_line = |i: usize| {
+        let t = &p.net.transitions[i];
+        let (label, color) = match &t.kind {
+            TransitionKind::Start { members } => (
+                format!(
+                    "start {}",
+                    members
+                        .iter()
+                        .map(|(r, st)| format!("{} {}", p.robots[*r as usize].id, state(*r, *st)))
+                        .collect::<Vec<_>>()
+                        .join(" + ")
+                ),
+                "black",
+            ),
+            TransitionKind::Finish { robot, state: st } => {
+                (format!("{} done", state(*robot, *st)), "gray40")
+            }
+        };
+        format!(
+            "    t{i} [shape=box, style=filled, fillcolor={color}, fontcolor=white, label=\"{}\", fontsize=8, height=0.2];",
+            esc(&label)
+        )
+    };
+    for (r, robot) in p.robots.iter().enumerate() {
+        let _ = writeln!(out, "  subgraph cluster_net_{r} {{");
+        let _ = writeln!(out, "    label=\"{}\"; style=dotted;", esc(&robot.id));
+        for (i, place) in p.net.places.iter().enumerate() {
+            if owner_of_place(&place.kind) == Some(r as u16) {
+                let _ = writeln!(out, "{}", place_line(i));
+            }
+        }
+        for (i, t) in p.net.transitions.iter().enumerate() {
+            if owner_of_transition(&t.kind) == Some(r as u16) {
+                let _ = writeln!(out, "{}", transition_line(i));
+            }
+        }
+        let _ = writeln!(out, "  }}");
+    }
+    for (i, place) in p.net.places.iter().enumerate() {
+        if owner_of_place(&place.kind).is_none() {
+            let _ = writeln!(out, "{}", place_line(i));
+        }
     }
     for (i, t) in p.net.transitions.iter().enumerate() {
-        let color = match t.kind {
-            TransitionKind::Start { .. } => "black",
-            TransitionKind::Finish { .. } => "gray60",
-        };
-        let _ = writeln!(
-            out,
-            "    t{i} [shape=box, width=0.6, height=0.08, style=filled, fillcolor={color}, label=\"\", xlabel=\"{}\", fontsize=7];",
-            esc(&t.name)
-        );
+        if owner_of_transition(&t.kind).is_none() {
+            let _ = writeln!(out, "{}", transition_line(i));
+        }
         for p_ in &t.pre {
             let _ = writeln!(out, "    p{p_} -> t{i};");
         }

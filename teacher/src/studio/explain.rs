@@ -1,5 +1,6 @@
-//! The explanation of the open demonstration's saved states: the same steps, the
-//! same messages and the same JSON as `teacher explain DEMO --states FILE --json`.
+//! The explanation of the open demonstration's saved states: the same steps and
+//! the same JSON as `teacher explain DEMO --states FILE --json`, and the command
+//! line's messages but where they name a flag: the page says what to do on it.
 
 use manyhands_shared::catalog::Catalog;
 use manyhands_shared::teaching::StatesFile;
@@ -27,8 +28,10 @@ pub fn taught_states(
                 s.clone(),
                 format!("{} (states attachment)", opened.sources.demo.display()),
             )),
+            // The page's words: what to do on the page, not the command line's flags.
             None => Err(ApiError::unprocessable(format!(
-                "{}: no states given: pass --states FILE (or import the demonstration with its states)",
+                "{}: no states yet: press “Propose states” on the Teach tab (or mark them \
+                 on the lanes), then correct them",
                 opened.sources.demo.display()
             ))),
         },
@@ -62,7 +65,7 @@ pub fn allocated(
     })?;
     let unanswered = |q: &str, field: &str| {
         ApiError::unprocessable(format!(
-            "the answer to {q:?} is not in {origin} yet ({field} = true|false): answer it in the page, or pass --{field} yes|no to the command line"
+            "the answer to {q:?} is not in {origin} yet ({field} = true|false): answer it on the Teach tab"
         ))
         .with_field(field)
     };

@@ -103,8 +103,13 @@ export class CompileView {
     parts.push(el("h3", undefined, "Synchronisations"), syncs);
     const fig = el("div", "net-svg");
     fig.id = "compile-svg";
-    if (v.svg) fig.innerHTML = v.svg;
-    else fig.append(el("p", "error", v.svg_error ?? "no drawing"));
+    if (v.svg) {
+      fig.innerHTML = v.svg;
+      // Fitted to the page's width; a click shows it at full size (scrollable), a
+      // second click fits it again.
+      fig.title = "click to zoom in or out";
+      fig.addEventListener("click", () => fig.classList.toggle("zoomed"));
+    } else fig.append(el("p", "error", v.svg_error ?? "no drawing"));
     parts.push(el("h3", undefined, "State machines and coordination net (Graphviz)"), fig);
     this.out.replaceChildren(...parts);
     this.el.dataset.state = "ready";

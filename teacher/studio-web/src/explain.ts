@@ -59,8 +59,21 @@ export class ExplainView {
     return p;
   }
 
+  /** What to do on the page before an explanation can be asked (no states yet,
+   * a question open), or null: then the server is asked. */
+  pending: () => string | null = () => null;
+
   async refresh(): Promise<void> {
     const seq = ++this.seq;
+    const wait = this.pending();
+    if (wait) {
+      this.last = null;
+      this.el.replaceChildren(el("h2", undefined, "Explanation"), el("p", "muted pending", wait));
+      this.el.dataset.state = "pending";
+      this.verdict.textContent = wait;
+      this.verdict.className = "verdict pending";
+      return;
+    }
     this.el.dataset.state = "loading";
     let a: Explanation;
     try {
@@ -105,7 +118,13 @@ export class ExplainView {
     for (const r of a.rules) {
       const li = el("li", `rule ${r.outcome}`);
       li.dataset.rule = String(r.rule);
-      li.append(el("span", "rule-no", `rule ${r.rule}`), el("span", "outcome", r.outcome === "pass" ? "pass" : "FAIL"), this.linked(r.detail));
+      // A rule that fails without deciding the task (rule 3 failing leads to rule
+      // 4) is not met, not a failure: red only for the rule that made the task
+      // not executable.
+      const fatal = r.outcome !== "pass" && !a.executable && a.failed_rule === r.rule;
+      const word = r.outcome === "pass" ? "pass" : fatal ? "FAIL" : "not met";
+      li.className = `rule ${r.outcome === "pass" ? "pass" : fatal ? "fail" : "not-met"}`;
+      li.append(el("span", "rule-no", `rule ${r.rule}`), el("span", "outcome", word), this.linked(r.detail));
       rules.append(li);
     }
     parts.push(el("h3", undefined, "Rules"), rules);
@@ -119,7 +138,7 @@ export class ExplainView {
     for (const r of a.robots) robots.append(rowOf([r.id, r.type, r.role]));
     parts.push(el("h3", undefined, "Robots"), robots);
     const raw = el("details", "raw");
-    raw.append(el("summary", undefined, "the answer as JSON (teacher explain --json)"));
+    raw.append(el("summary", undefined, "the answer as JSON, as the command line gives it"));
     const pre = el("pre");
     pre.id = "explain-json";
     pre.textContent = JSON.stringify(a, null, 2);

@@ -89,6 +89,15 @@ async function start(): Promise<void> {
     const editor = new Editor();
     editor.load(await get<StatesView>("/api/states"));
     explain = new ExplainView(clock);
+    // Before there are states and answers, the page says what to do on it rather
+    // than asking the server for what it cannot give yet.
+    explain.pending = () => {
+      if (editor.states.states.length === 0)
+        return "No states yet: press “Propose states” on the Teach tab (or mark them on the lanes), then correct them.";
+      if (editor.unanswered.length)
+        return "Answer the two questions on the Teach tab to see the decision.";
+      return null;
+    };
     teach = new TeachView(summary, clock, editor, explain);
     const ex = explain;
     views.push({ id: "teach", title: "Teach", el: teach.el });

@@ -99,7 +99,16 @@ export class Plots {
     }
     this.clock.onView(() => this.onView());
     this.clock.onTime(() => this.movePlayheads());
-    window.addEventListener("resize", () => this.resize());
+    // The plots are fetched at the width they are drawn: on the first layout, each
+    // time it changes (a window resized, the tab shown), never at a guessed width.
+    let laidOut = 0;
+    new ResizeObserver(() => {
+      const w = this.el.clientWidth;
+      if (w > 0 && w !== laidOut) {
+        laidOut = w;
+        this.resize();
+      }
+    }).observe(this.el);
     this.onView();
   }
 
@@ -113,7 +122,9 @@ export class Plots {
     const opts: uPlot.Options = {
       width,
       height: kind.height,
-      legend: { show: true, live: false },
+      // The legend's values are those at the page's clock (the video, the replay
+      // slider), and under the pointer while it is over the plot.
+      legend: { show: true, live: true },
       cursor: { drag: { x: false, y: false }, points: { show: false }, y: false },
       scales: {
         x: { time: false, auto: false },
@@ -134,7 +145,14 @@ export class Plots {
         {},
         ...kind.series.map((s) => ({ label: s.label, stroke: s.stroke, width: s.width ?? 1, dash: s.dash, points: { show: false } })),
       ],
-      hooks: { draw: [(u: uPlot) => this.decorate(u, hand, kind)] },
+      hooks: {
+        draw: [(u: uPlot) => this.decorate(u, hand, kind)],
+        // The pointer left the plot: back to the clock's values (after uPlot has
+        // finished its own cursor update).
+        setCursor: [(u: uPlot) => {
+          if (u.cursor.idx == null) queueMicrotask(() => this.legendAtClock(u));
+        }],
+      },
     };
     const empty: uPlot.AlignedData = [[], ...kind.series.map(() => [])];
     const u = new uPlot(opts, empty, wrap);
@@ -233,7 +251,25 @@ export class Plots {
       const inside = x >= 0 && x <= c.u.over.clientWidth;
       c.playhead.style.display = inside ? "block" : "none";
       c.playhead.style.transform = `translateX(${x}px)`;
+      if (c.u.cursor.idx == null) this.legendAtClock(c.u);
     }
+  }
+
+  /** Shows in `u`'s legend the values at the page's clock. */
+  private legendAtClock(u: uPlot): void {
+    if (u.status !== 1 || u.cursor.idx != null) return;
+    const ts = u.data?.[0] as number[] | undefined;
+    if (!ts || ts.length === 0) return;
+    const t = this.clock.time_ms;
+    let lo = 0;
+    let hi = ts.length - 1;
+    while (lo < hi) {
+      const mid = (lo + hi) >> 1;
+      if (ts[mid] < t) lo = mid + 1;
+      else hi = mid;
+    }
+    const idx = lo > 0 && Math.abs(ts[lo - 1] - t) < Math.abs(ts[lo] - t) ? lo - 1 : lo;
+    u.setLegend({ idx }, false);
   }
 
   private onView(): void {
@@ -251,8 +287,17 @@ export class Plots {
     this.pending.get(hand)?.abort();
     const ac = new AbortController();
     this.pending.set(hand, ac);
-    const width = this.charts.find((c) => c.hand === hand)?.u.over.clientWidth ?? 800;
-    const points = Math.min(20000, Math.max(100, Math.ceil(width) * 2));
+    // Two points per pixel column of the plotting area as drawn (uPlot's box is in
+    // device pixels); nothing is asked before the first layout.
+    const chart = this.charts.find((c) => c.hand === hand);
+    const width = chart ? chart.u.bbox.width / (window.devicePixelRatio || 1) : 0;
+    if (!chart || chart.wrap.clientWidth === 0 || width <= 0) {
+      // A page opened on another tab has nothing to draw yet: the plots are
+      // fetched when their tab is shown (the resize observer sees them laid out).
+      if (this.el.offsetParent === null) this.firstDrawn?.();
+      return;
+    }
+    const points = Math.min(20000, Math.max(2, Math.ceil(width) * 2));
     const asked = performance.now();
     let w: SeriesWindow;
     try {
@@ -272,7 +317,9 @@ export class Plots {
         c.u.setScale("x", { min: this.clock.view[0], max: this.clock.view[1] });
         if (!c.kind.range) c.u.setScale("y", yRange(data));
       });
+      this.legendAtClock(c.u);
       c.wrap.dataset.points = String(w.t_ms.length);
+      c.wrap.dataset.asked = String(points);
       c.wrap.dataset.drawn = "1";
     }
     this.movePlayheads();

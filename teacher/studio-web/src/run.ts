@@ -346,10 +346,19 @@ export class RunView {
       return;
     }
     this.resultEl.dataset.success = String(r.success);
-    const verdict = el("p", `verdict ${r.success ? "ok" : "bad"}`, `${r.success ? "Success" : "Failed"} by the world's predicate — ${r.closed_reason}`);
+    const verdict = el("p", `verdict ${r.success ? "ok" : "bad"}`, `${r.success ? "Success" : "Failed"} — ${r.closed_reason}`);
     verdict.id = "run-verdict";
+    // Why it failed: the condition that does not hold, when, and what each robot
+    // was doing then.
+    const why = el("p", "why", !r.success && r.why ? r.why : "");
+    why.id = "run-why";
+    why.hidden = r.success || !r.why;
+    // The run's own program (a run reopened from the Runs tab may be of another
+    // program than the one compiled now).
+    const ran = el("p", "muted", `program ${(r.program_hash ?? "").slice(0, 12)} (${r.task?.name ?? "?"})`);
+    ran.id = "run-program";
     const facts = el("p", "muted", `${secs(r.sim_time_s)} simulated, ${secs(r.wall_time_s)} wall; ${r.faults.length} fault(s), ${r.holds.filter((h) => "hold" in h).length} hold(s)`);
-    this.resultEl.append(verdict, facts);
+    this.resultEl.append(verdict, why, ran, facts);
     const faults = el("ul", "faults");
     for (const f of r.faults) faults.append(el("li", undefined, f));
     this.resultEl.append(faults);

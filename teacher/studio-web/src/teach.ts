@@ -234,6 +234,9 @@ export class TeachView {
   private finishRename(commit: boolean): void {
     const i = this.renaming;
     this.renaming = -1;
+    // Keys go back to the editor at once (a hidden input may keep the focus
+    // until the next layout, and would swallow the next key).
+    this.renameInput.blur();
     this.renameForm.hidden = true;
     if (commit && i >= 0) {
       const name = this.renameInput.value;

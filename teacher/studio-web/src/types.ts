@@ -221,6 +221,10 @@ export interface StateRun {
 export interface RunResult {
   success: boolean;
   closed_reason: string;
+  /** Why the run failed, in words (null on success). */
+  why?: string | null;
+  program_hash?: string | null;
+  task?: { name: string } | null;
   sim_time_s: number | null;
   wall_time_s: number | null;
   robots: { id: string; type: string; role: string }[];

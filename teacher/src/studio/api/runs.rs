@@ -170,7 +170,7 @@ async fn start_run(
         })
         .map_err(|e| {
             ApiError::internal(format!(
-                "cannot start {} (build it with cargo build --release -p manyhands-deploy, or give --fleet): {e}",
+                "cannot start {} (it is not beside the teacher binary: build it with `cargo build --release -p manyhands-deploy`): {e}",
                 app.fleet.config.binary.display()
             ))
         })?;

@@ -105,7 +105,7 @@ impl Fleet {
             .spawn()
             .map_err(|e| {
                 ApiError::internal(format!(
-                    "cannot run {} (build it with cargo build --release -p manyhands-deploy, or give --fleet): {e}",
+                    "cannot run {} (it is not beside the teacher binary: build it with `cargo build --release -p manyhands-deploy`): {e}",
                     self.config.binary.display()
                 ))
             })?;

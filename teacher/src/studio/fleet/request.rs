@@ -12,6 +12,9 @@ use manyhands_shared::runtime::{ClockMode, MAX_RTF, OnLoss};
 
 use crate::studio::error::ApiError;
 
+/// Restarts per process when a request names none (the page's form starts there
+/// too): an agent killed from the page comes back.
+pub const DEFAULT_RESTARTS: u32 = 2;
 /// The most restarts the page offers per process.
 pub const MAX_RESTARTS: u32 = 10;
 /// Wait before a crashed agent is started again, ms (doubled for each further
@@ -153,7 +156,8 @@ impl RunRequest {
             clock,
             rtf,
             scene,
-            restarts: whole(o, "restarts", 0..=u64::from(MAX_RESTARTS))?.unwrap_or(0) as u32,
+            restarts: whole(o, "restarts", 0..=u64::from(MAX_RESTARTS))?
+                .unwrap_or(u64::from(DEFAULT_RESTARTS)) as u32,
             on_loss,
             seed: whole(o, "seed", 0..=u64::from(u32::MAX))?.unwrap_or(1),
             watch_interval_ms: whole(o, "watch_interval_ms", 5..=10_000)?.unwrap_or(50),
