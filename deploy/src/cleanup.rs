@@ -88,6 +88,7 @@ pub fn clean_dir(dir: &Path) -> std::io::Result<Option<Cleaned>> {
         "world_success": world["success"],
         "program_completed": j.closed.as_ref().map(|c| c.0),
         "closed_reason": why,
+        "why": format!("the run did not finish: {why}"),
         "ended": {"by": "launcher died", "why": why},
         "faults_not_fired": [],
         "sim_time_s": world["timing"]["sim_s"],

@@ -136,3 +136,126 @@ pub fn from_journal(path: &Path, program: &FleetProgram) -> anyhow::Result<FromJ
     }
     Ok(out)
 }
+
+/// What each robot was doing at robot time `t_s`, from the states as they ran:
+/// `lift-1 in "hold"`, `lift-2 finished`, `parallel-1 not started`.
+pub fn robots_at(states: &[StateRun], robots: &[String], t_s: f64) -> Vec<String> {
+    robots
+        .iter()
+        .map(|r| {
+            let mine: Vec<&StateRun> = states.iter().filter(|s| &s.robot == r).collect();
+            let now = mine
+                .iter()
+                .rev()
+                .find(|s| s.start_s <= t_s && s.end_s.is_none_or(|e| t_s < e));
+            match now {
+                Some(s) => format!("{r} in {:?}", s.state),
+                None if mine.iter().any(|s| s.start_s <= t_s) => format!("{r} finished"),
+                None => format!("{r} not started"),
+            }
+        })
+        .collect()
+}
+
+/// Why a run failed, in one sentence for people, or `None` when it succeeded: the
+/// world's failed condition with its value and when it stopped holding, and what
+/// each robot was doing then; else why the program did not complete; else the
+/// faults that never came.
+pub fn why_failed(
+    world: &Value,
+    completed: Option<bool>,
+    closed_reason: &str,
+    not_fired: &[String],
+    states: &[StateRun],
+    robots: &[String],
+) -> Option<String> {
+    let world_ok = world["success"].as_bool() == Some(true);
+    if world_ok && completed == Some(true) && not_fired.is_empty() {
+        return None;
+    }
+    let mut parts = Vec::new();
+    if !world_ok {
+        let mut s = match world["why_not"].as_str() {
+            Some(w) => format!("the task is not done: {w}"),
+            None => "the task is not done (the world said no more)".to_string(),
+        };
+        if let Some(t) = world["fell_at_s"].as_f64() {
+            s.push_str(&format!(
+                " (then: {})",
+                robots_at(states, robots, t).join(", ")
+            ));
+        }
+        parts.push(s);
+    }
+    if completed != Some(true) {
+        parts.push(format!("the program did not complete: {closed_reason}"));
+    }
+    if !not_fired.is_empty() {
+        parts.push(format!("faults that never came: {}", not_fired.join(", ")));
+    }
+    Some(parts.join("; "))
+}
+
+#[cfg(test)]
+mod why_tests {
+    use super::*;
+
+    fn st(robot: &str, state: &str, start_s: f64, end_s: Option<f64>) -> StateRun {
+        StateRun {
+            robot: robot.into(),
+            slot: 0,
+            state: state.into(),
+            start_s,
+            end_s,
+            authorized_wall_s: None,
+        }
+    }
+
+    #[test]
+    fn a_failed_run_names_the_condition_its_time_and_each_robot_then() {
+        let states = [
+            st("lift-1", "pull", 10.0, Some(14.0)),
+            st("lift-1", "hold", 14.0, Some(17.5)),
+            st("lift-2", "pull", 10.0, Some(14.0)),
+        ];
+        let robots = [
+            "lift-1".to_string(),
+            "lift-2".to_string(),
+            "lift-3".to_string(),
+        ];
+        let world = json!({
+            "success": false,
+            "why_not": "the chair's hinge is open ≥ 30°: 0.0° at the end (34.4° at most); it held from 12.00 s and stopped holding at 17.10 s",
+            "fell_at_s": 17.1,
+        });
+        let why = why_failed(
+            &world,
+            Some(true),
+            "every robot finished its program",
+            &[],
+            &states,
+            &robots,
+        )
+        .expect("a failure");
+        assert_eq!(
+            why,
+            "the task is not done: the chair's hinge is open ≥ 30°: 0.0° at the end (34.4° at most); \
+             it held from 12.00 s and stopped holding at 17.10 s \
+             (then: lift-1 in \"hold\", lift-2 finished, lift-3 not started)"
+        );
+        let ok = json!({"success": true});
+        assert_eq!(why_failed(&ok, Some(true), "", &[], &states, &robots), None);
+        assert_eq!(
+            why_failed(
+                &ok,
+                Some(false),
+                "the run was aborted: lift-2 lost",
+                &[],
+                &states,
+                &robots
+            )
+            .as_deref(),
+            Some("the program did not complete: the run was aborted: lift-2 lost")
+        );
+    }
+}

@@ -287,6 +287,15 @@ fn assemble_result(sup: &Supervisor, hash: &ProgramHash, end: &End, wall_s: f64)
     };
     let mut faults = sup.process_faults.clone();
     faults.extend(journal.faults.iter().cloned());
+    let ids: Vec<String> = program.robots.iter().map(|r| r.id.clone()).collect();
+    let why = crate::result::why_failed(
+        &world,
+        completed,
+        &closed_reason,
+        &not_fired,
+        &journal.states,
+        &ids,
+    );
     json!({
         "task": program.task,
         "program_hash": hash.to_hex(),
@@ -295,6 +304,7 @@ fn assemble_result(sup: &Supervisor, hash: &ProgramHash, end: &End, wall_s: f64)
         "world_success": world["success"],
         "program_completed": completed,
         "closed_reason": closed_reason,
+        "why": why,
         "ended": end.json(),
         "faults_not_fired": not_fired,
         "sim_time_s": world["timing"]["sim_s"],

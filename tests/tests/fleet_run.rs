@@ -123,13 +123,23 @@ impl Journal {
 /// `fleet run TARGET --json EXTRA…` into `dir/run`, with its own port and run id;
 /// returns what it printed and the run id.
 fn fleet_run(dir: &Path, target: &str, extra: &[&str]) -> (manyhands_tests::Output, String) {
+    let mut with_json = vec!["--json"];
+    with_json.extend_from_slice(extra);
+    fleet_run_printing(dir, target, &with_json)
+}
+
+/// [`fleet_run`] printing what a person sees (no `--json` unless in `extra`).
+fn fleet_run_printing(
+    dir: &Path,
+    target: &str,
+    extra: &[&str],
+) -> (manyhands_tests::Output, String) {
     let out = dir.join("run");
     let run = run_id(target.rsplit('/').next().unwrap_or(target));
     let port = free_port().to_string();
     let mut args = vec![
         "run",
         target,
-        "--json",
         "--out",
         out.to_str().expect("utf-8 path"),
         "--run-id",
@@ -270,7 +280,7 @@ fn task2_without_the_support_the_scale_slides_away() {
         "task 2's answer: it slipped"
     );
     std::fs::write(&states, text.replace("slipped = true", "slipped = false")).expect("write");
-    let (o, run) = fleet_run(
+    let (o, run) = fleet_run_printing(
         dir.path(),
         demo.to_str().expect("utf-8 path"),
         &["--scene", "task2"],
@@ -292,5 +302,26 @@ fn task2_without_the_support_the_scale_slides_away() {
         shift > 0.2,
         "the scale's pivot slid away ({shift:.3} m): the floor is too slippery to flip it unsupported"
     );
+    // The failure says which condition failed, with its value, when the task
+    // came undone or that it never held, and what the robot was doing then —
+    // in result.json and in what `fleet run` printed.
+    let why = r["why"].as_str().expect("a failed run says why");
+    assert!(
+        why.starts_with("the task is not done: ")
+            && why.contains(&format!(
+                "the scale's pivot edge moved ≤ 8 cm: {:.1} cm at the end",
+                shift * 100.0
+            )),
+        "{why}"
+    );
+    let failed: Vec<&str> = r["world"]["conditions"]
+        .as_array()
+        .expect("conditions")
+        .iter()
+        .filter(|c| c["holds"] == false)
+        .map(|c| c["measure"].as_str().expect("measure"))
+        .collect();
+    assert!(failed.contains(&"pivot_shift_m"), "{failed:?}");
+    assert!(o.stdout.contains(&format!("  why: {why}")), "{}", o.stdout);
     assert_clean(&run);
 }

@@ -66,6 +66,8 @@ pub struct Success {
     pub at_achievement: Option<Measures>,
     /// Whether the predicate holds at the last update.
     pub holds_at_end: bool,
+    /// The last tick at which the predicate stopped holding, if it ever did.
+    pub fell_at_tick: Option<u64>,
     /// Largest tilt seen, degrees.
     pub max_tilt_deg: f32,
     /// Largest clearance seen, metres.
@@ -86,6 +88,7 @@ impl Success {
             last: Measures::default(),
             at_achievement: None,
             holds_at_end: false,
+            fell_at_tick: None,
             max_tilt_deg: 0.0,
             max_clearance_m: 0.0,
             max_hinge_deg: 0.0,
@@ -107,13 +110,62 @@ impl Success {
     }
 
     fn holds(&self, m: &Measures) -> bool {
-        match self.task {
-            PaperTask::Task1 => m.tilt_deg >= 75.0 && m.speed_mps < 0.05,
-            PaperTask::Task2 => {
-                m.tilt_deg >= 75.0 && m.pivot_shift_m <= PIVOT_SLIDE_M && m.speed_mps < 0.05
-            }
-            PaperTask::Task3 => m.clearance_m >= 0.02 && m.tilt_deg <= 15.0,
-            PaperTask::Task4 => m.hinge_deg >= 30.0,
+        conditions(self.task, m).iter().all(|c| c.holds)
+    }
+
+    /// The predicate's conditions, measured at the end (the last update).
+    pub fn conditions(&self) -> Vec<Condition> {
+        conditions(self.task, &self.last)
+    }
+
+    /// Why the task failed, in words, or `None` when it succeeded: the conditions
+    /// that do not hold at the end with their values, and when the predicate stopped
+    /// holding (or that it never held, or not for long enough).
+    pub fn why_not(&self) -> Option<String> {
+        if self.succeeded() {
+            return None;
+        }
+        let s = |tick: u64| tick as f64 * crate::sim::DT_S as f64;
+        let failing: Vec<String> = self
+            .conditions()
+            .iter()
+            .filter(|c| !c.holds)
+            .map(|c| c.words(self.best(c.measure)))
+            .collect();
+        let at_end = if failing.is_empty() {
+            String::new()
+        } else {
+            failing.join("; ")
+        };
+        Some(
+            match (self.achieved_at_tick, self.fell_at_tick, self.since) {
+                (Some(done), Some(fell), _) => format!(
+                    "{at_end}; it held from {:.2} s and stopped holding at {:.2} s",
+                    s(done + 1 - HOLD_TICKS),
+                    s(fell)
+                ),
+                (None, _, Some(since)) => format!(
+                    "the task's conditions held only from {:.2} s to the end, under the {:.1} s they must",
+                    s(since),
+                    s(HOLD_TICKS)
+                ),
+                (None, Some(fell), None) => format!(
+                    "{at_end}; it held for less than {:.1} s, last until {:.2} s",
+                    s(HOLD_TICKS),
+                    s(fell)
+                ),
+                _ => format!("{at_end}; it never held"),
+            },
+        )
+    }
+
+    /// The best value a measure reached over the run, when it is tracked.
+    fn best(&self, measure: &str) -> Option<f32> {
+        match measure {
+            "tilt_deg" => Some(self.max_tilt_deg),
+            "clearance_m" => Some(self.max_clearance_m),
+            "hinge_deg" => Some(self.max_hinge_deg),
+            _ => None,
         }
     }
 
@@ -131,8 +183,8 @@ impl Success {
                 self.achieved_at_tick = Some(tick);
                 self.at_achievement = Some(m);
             }
-        } else {
-            self.since = None;
+        } else if self.since.take().is_some() {
+            self.fell_at_tick = Some(tick);
         }
     }
 
@@ -141,6 +193,132 @@ impl Success {
     /// dropped is a failure).
     pub fn succeeded(&self) -> bool {
         self.achieved_at_tick.is_some() && self.holds_at_end
+    }
+}
+
+/// One named condition of a task's predicate, measured.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Condition {
+    /// What must be true, in words: "the chair's hinge is open ≥ 30°".
+    pub what: &'static str,
+    /// The measure it reads ([`Measures`]' field).
+    pub measure: &'static str,
+    /// Its value, in the measure's unit.
+    pub value: f32,
+    /// The bound it is compared with, in the same unit.
+    pub bound: f32,
+    /// `true` when the value must be at least the bound, `false` at most (below,
+    /// for a speed).
+    pub at_least: bool,
+    /// Whether it holds.
+    pub holds: bool,
+}
+
+impl Condition {
+    fn new(
+        what: &'static str,
+        measure: &'static str,
+        value: f32,
+        bound: f32,
+        at_least: bool,
+    ) -> Self {
+        let holds = if at_least {
+            value >= bound
+        } else if measure == "speed_mps" {
+            value < bound
+        } else {
+            value <= bound
+        };
+        Condition {
+            what,
+            measure,
+            value,
+            bound,
+            at_least,
+            holds,
+        }
+    }
+
+    /// The value for people, in the unit a person reads it in.
+    fn shown(&self, v: f32) -> String {
+        match self.measure {
+            "tilt_deg" | "hinge_deg" => format!("{v:.1}°"),
+            "speed_mps" => format!("{:.1} cm/s", v * 100.0),
+            _ => format!("{:.1} cm", v * 100.0),
+        }
+    }
+
+    /// "the chair's hinge is open ≥ 30°: 0.0° at the end (34.4° at most)".
+    pub fn words(&self, best: Option<f32>) -> String {
+        let best = best
+            .filter(|_| self.at_least)
+            .map(|b| format!(" ({} at most)", self.shown(b)))
+            .unwrap_or_default();
+        format!("{}: {} at the end{best}", self.what, self.shown(self.value))
+    }
+}
+
+/// The conditions of `task`'s predicate on the measures `m`.
+pub fn conditions(task: PaperTask, m: &Measures) -> Vec<Condition> {
+    let c = Condition::new;
+    let at_rest = c(
+        "the object is at rest (under 5 cm/s)",
+        "speed_mps",
+        m.speed_mps,
+        0.05,
+        false,
+    );
+    match task {
+        PaperTask::Task1 => vec![
+            c(
+                "the briefcase is tilted ≥ 75° from lying flat",
+                "tilt_deg",
+                m.tilt_deg,
+                75.0,
+                true,
+            ),
+            at_rest,
+        ],
+        PaperTask::Task2 => vec![
+            c(
+                "the scale is tilted ≥ 75° from lying flat",
+                "tilt_deg",
+                m.tilt_deg,
+                75.0,
+                true,
+            ),
+            c(
+                "the scale's pivot edge moved ≤ 8 cm",
+                "pivot_shift_m",
+                m.pivot_shift_m,
+                PIVOT_SLIDE_M,
+                false,
+            ),
+            at_rest,
+        ],
+        PaperTask::Task3 => vec![
+            c(
+                "the scale is ≥ 2 cm clear of the table",
+                "clearance_m",
+                m.clearance_m,
+                0.02,
+                true,
+            ),
+            c(
+                "the scale is level within 15°",
+                "tilt_deg",
+                m.tilt_deg,
+                15.0,
+                false,
+            ),
+        ],
+        PaperTask::Task4 => vec![c(
+            "the chair's hinge is open ≥ 30°",
+            "hinge_deg",
+            m.hinge_deg,
+            30.0,
+            true,
+        )],
     }
 }
 
@@ -153,4 +331,49 @@ pub struct Collision {
     pub robot: String,
     /// What it hit.
     pub with: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_conditions_are_the_predicate_and_name_what_failed() {
+        let open = Measures {
+            hinge_deg: 34.0,
+            ..Default::default()
+        };
+        let shut = Measures {
+            hinge_deg: 12.5,
+            ..Default::default()
+        };
+        let c = conditions(PaperTask::Task4, &open);
+        assert!(c.iter().all(|c| c.holds), "{c:?}");
+        let c = conditions(PaperTask::Task4, &shut);
+        assert!(!c[0].holds);
+        assert_eq!(
+            c[0].words(Some(34.4)),
+            "the chair's hinge is open ≥ 30°: 12.5° at the end (34.4° at most)"
+        );
+        // Task 3: clear of the table but tipped.
+        let tipped = Measures {
+            clearance_m: 0.05,
+            tilt_deg: 20.0,
+            ..Default::default()
+        };
+        let c = conditions(PaperTask::Task3, &tipped);
+        let failing: Vec<&str> = c.iter().filter(|c| !c.holds).map(|c| c.what).collect();
+        assert_eq!(failing, ["the scale is level within 15°"]);
+        assert_eq!(
+            c[0].words(None),
+            "the scale is ≥ 2 cm clear of the table: 5.0 cm at the end"
+        );
+        // A speed is "under" its bound: 5 cm/s is not at rest.
+        let moving = Measures {
+            tilt_deg: 80.0,
+            speed_mps: 0.05,
+            ..Default::default()
+        };
+        assert!(!conditions(PaperTask::Task1, &moving)[1].holds);
+    }
 }

@@ -423,6 +423,9 @@ pub fn print_result(r: &Value, dir: &Path) {
             .as_str()
             .unwrap_or("the master did not close the run"),
     );
+    if let Some(why) = r["why"].as_str() {
+        println!("  why: {why}");
+    }
     let mut states: Vec<&Value> = r["states"].as_array().into_iter().flatten().collect();
     // Robots that start together (a joint start) in one order every run.
     states.sort_by(|a, b| {

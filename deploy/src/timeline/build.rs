@@ -95,7 +95,26 @@ pub fn build(program: &FleetProgram, entries: &[Entry], world: Option<&Value>) -
     }
     w.t.end_s = w.last_s;
     support_holds(program, &mut w.t, world);
+    undone(&mut w.t, world);
     w.t
+}
+
+/// Marks when the task came undone, from the world's record: the predicate
+/// stopped holding at `fell_at_s` and the run failed by it (`why_not`).
+fn undone(t: &mut Timeline, world: Option<&Value>) {
+    let Some(w) = world else { return };
+    if w["success"].as_bool() != Some(false) {
+        return;
+    }
+    if let (Some(at_s), Some(why)) = (w["fell_at_s"].as_f64(), w["why_not"].as_str()) {
+        t.marks.push(Mark {
+            at_s,
+            robot: None,
+            kind: MarkKind::Undone,
+            text: format!("the task came undone: {why}"),
+        });
+        t.end_s = t.end_s.max(at_s);
+    }
 }
 
 impl Walk<'_> {

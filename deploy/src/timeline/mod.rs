@@ -116,6 +116,9 @@ pub enum MarkKind {
     Fault,
     /// The master resynchronised a robot into its slot's state.
     Resync,
+    /// The task came undone: the world's predicate stopped holding and did not
+    /// hold again (`world-result.json`'s `fell_at_s`, `why_not`).
+    Undone,
 }
 
 /// A moment marked on a robot's row (or above every row), robot time.
@@ -218,6 +221,7 @@ impl Timeline {
             let what = match m.kind {
                 MarkKind::Fault => "fault ",
                 MarkKind::Resync => "resync",
+                MarkKind::Undone => "undone",
             };
             out.push_str(&format!("{what} t={:>7.2}s {}\n", m.at_s, m.text));
         }

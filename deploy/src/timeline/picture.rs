@@ -262,6 +262,10 @@ fn fault_marker(x: i32, y: i32) -> Polygon<(i32, i32)> {
     )
 }
 
+fn undone_marker(x: i32, y: i32) -> Polygon<(i32, i32)> {
+    Polygon::new(vec![(x - 7, y), (x + 7, y), (x, y + 12)], BLACK.filled())
+}
+
 fn resync_marker(x: i32, y: i32) -> Circle<(i32, i32), i32> {
     Circle::new((x, y), 5, RESYNC_BLUE.filled())
 }
@@ -276,6 +280,7 @@ fn draw_marks<DB: DrawingBackend>(root: &Area<'_, DB>, f: &Frame<'_>) -> Result<
         match m.kind {
             MarkKind::Fault => root.draw(&fault_marker(x, y)).map_err(err)?,
             MarkKind::Resync => root.draw(&resync_marker(x, y + ROW_H - 10)).map_err(err)?,
+            MarkKind::Undone => root.draw(&undone_marker(x, TOP - 12)).map_err(err)?,
         }
     }
     Ok(())
@@ -317,7 +322,7 @@ fn draw_axis<DB: DrawingBackend>(root: &Area<'_, DB>, f: &Frame<'_>) -> Result<i
 }
 
 /// The legend's entries after the states' colours, in drawing order.
-const MARK_ENTRIES: [&str; 7] = [
+const MARK_ENTRIES: [&str; 8] = [
     "authorization (synchronization point n)",
     "waiting at a synchronization",
     "fleet held by the master",
@@ -325,6 +330,7 @@ const MARK_ENTRIES: [&str; 7] = [
     "resynchronised after a fault",
     "resumed after a fault / catch-up",
     "support keeps its hold",
+    "the task came undone (the world's predicate stopped holding)",
 ];
 
 /// The legend: every state's colour, then what each mark means.
@@ -383,12 +389,13 @@ fn draw_legend<DB: DrawingBackend>(
                     .map_err(err)?;
                 hatch(root, (x, y), (x + 22, y + 12))?;
             }
-            _ => root
+            6 => root
                 .draw(&Rectangle::new(
                     [(x, y), (x + 22, y + 12)],
                     colour_of("support").mix(0.35).filled(),
                 ))
                 .map_err(err)?,
+            _ => root.draw(&undone_marker(x + 11, y)).map_err(err)?,
         }
         label(root, f, what, (x + 28, y), 11)?;
     }

@@ -184,8 +184,12 @@ pub fn to_dot(p: &FleetProgram) -> String {
             ""
         };
         let label = match place.kind {
-            PlaceKind::Ready { robot, state: st } => format!("{marked}ready\\n{}", esc(&state(robot, st))),
-            PlaceKind::Active { robot, state: st } => format!("{marked}in\\n{}", esc(&state(robot, st))),
+            PlaceKind::Ready { robot, state: st } => {
+                format!("{marked}ready\\n{}", esc(&state(robot, st)))
+            }
+            PlaceKind::Active { robot, state: st } => {
+                format!("{marked}in\\n{}", esc(&state(robot, st)))
+            }
             _ => format!("{marked}{}", esc(&place.name)),
         };
         format!("    p{i} [shape=ellipse, label=\"{label}\", fontsize=8, margin=\"0.02,0.01\"];")

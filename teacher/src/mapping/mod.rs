@@ -55,6 +55,28 @@ pub struct PlannedState {
     pub deadline_ms: u32,
     /// Starts with the object in the jaws.
     pub needs_grip: bool,
+    /// Why the steps differ from the primitive's template, when they do (the
+    /// demonstration's end kept holding: [`ENDS_HOLDING`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<&'static str>,
+}
+
+/// What a robot does with its hand's last release when the object was not set down
+/// before it, in words: the person let go after the task was done (the object stays
+/// where the task left it only while the robots hold it), so the robot ends holding.
+/// A release after a flip or a lowering is setting the object down and is kept.
+pub const ENDS_HOLDING: &str = "the demonstration's end: the hand let go of an object it had not set down, so the robot keeps holding it";
+
+/// Whether the robot's last state, a release of primitive `p` after `previous`, is
+/// the person letting go after the task rather than a part of it ([`ENDS_HOLDING`]).
+fn ends_holding(previous: Option<Primitive>, p: Primitive) -> bool {
+    p == Primitive::Release
+        && previous.is_some_and(|q| {
+            !matches!(
+                q,
+                Primitive::Flip { .. } | Primitive::Lower { .. } | Primitive::Release
+            )
+        })
 }
 
 /// One robot's plan.
@@ -167,12 +189,20 @@ pub fn map(
                     expected_ms: s.expected_ms,
                     deadline_ms: s.deadline_ms,
                     needs_grip: s.needs_grip,
+                    note: None,
                 });
             }
         }
         let mut previous = None;
-        for f in &feats {
-            let p = primitive_of(f, forward);
+        for (k, f) in feats.iter().enumerate() {
+            let read = primitive_of(f, forward);
+            let last = k + 1 == feats.len();
+            let note = (last && ends_holding(previous, read)).then_some(ENDS_HOLDING);
+            let p = if note.is_some() {
+                Primitive::Hold
+            } else {
+                read
+            };
             let demo_ms = f.end_ms - f.start_ms;
             let steps = match (previous, p) {
                 (Some(Primitive::Flip { .. }), Primitive::Release) => {
@@ -180,7 +210,7 @@ pub fn map(
                 }
                 _ => templates::steps_for(p, t, demo_ms),
             };
-            previous = Some(p);
+            previous = Some(read);
             let (expected_ms, deadline_ms) = templates::timing(demo_ms);
             planned.push(PlannedState {
                 name: unique(&mut names, &f.name),
@@ -197,6 +227,7 @@ pub fn map(
                 expected_ms,
                 deadline_ms,
                 needs_grip: p.needs_grip(),
+                note,
             });
         }
         robots.push(RobotPlan {

@@ -83,14 +83,15 @@ pub fn state_text(i: usize, s: &PlannedState) -> String {
         })
         .unwrap_or_else(|| "added by rule 8".into());
     format!(
-        "{}. {:?} — {} [{}; {}; expected {:.1} s, deadline {:.1} s]",
+        "{}. {:?} — {} [{}; {}; expected {:.1} s, deadline {:.1} s]{}",
         i + 1,
         s.name,
         s.primitive.map(|p| p.name()).unwrap_or("support"),
         origin,
         from_text(s.from),
         f64::from(s.expected_ms) / 1000.0,
-        f64::from(s.deadline_ms) / 1000.0
+        f64::from(s.deadline_ms) / 1000.0,
+        s.note.map(|n| format!(" — {n}")).unwrap_or_default()
     )
 }
 
