@@ -331,9 +331,61 @@ fn refused(name: &str, manifest: &str, expect: &str) {
     assert!(!o.stderr.contains("panicked"), "{name}: no panic");
     assert!(processes_with(&run).is_empty(), "{name}: nothing started");
     assert!(
-        !out.join("logs/master.log").exists(),
-        "{name}: no process was launched"
+        !out.exists(),
+        "{name}: the run directory it made is removed"
     );
+    assert!(
+        !o.stderr.contains("fleet status"),
+        "{name}: no notice to watch a fleet that never came up:\n{}",
+        o.stderr
+    );
+    assert_clean(&run);
+}
+
+#[test]
+fn a_start_refused_for_a_busy_port_writes_nothing_and_moves_nothing() {
+    let _guard = fleet_lock();
+    let dir = tempfile::tempdir().expect("temp dir");
+    // An earlier run, which runs/current points at.
+    let runs = dir.path().join("runs");
+    std::fs::create_dir_all(runs.join("earlier")).expect("earlier run");
+    std::os::unix::fs::symlink(runs.join("earlier"), runs.join("current")).expect("current");
+    let busy = std::net::TcpListener::bind("127.0.0.1:0").expect("a port");
+    let port = busy.local_addr().expect("addr").port();
+    let manifest = dir.path().join("busy.toml");
+    std::fs::write(
+        &manifest,
+        format!("task = \"task1\"\n[master]\nport = {port}\n"),
+    )
+    .expect("manifest");
+    let run = run_id("busyport");
+    // The default run directory (runs/busy-SEED), as a person types it.
+    let o = manyhands_tests::run(
+        std::process::Command::new(manyhands_tests::bin("fleet"))
+            .current_dir(dir.path())
+            .args(["up", "busy.toml", "--run-id", &run]),
+        Duration::from_secs(60),
+    );
+    assert_eq!(o.code(), Some(1), "{}", o.stderr);
+    assert!(
+        o.stderr
+            .contains(&format!("port {port} on 127.0.0.1 is in use")),
+        "{}",
+        o.stderr
+    );
+    assert!(!o.stderr.contains("fleet status"), "{}", o.stderr);
+    let mut left: Vec<String> = std::fs::read_dir(&runs)
+        .expect("runs")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["current", "earlier"], "nothing written under runs/");
+    assert_eq!(
+        std::fs::read_link(runs.join("current")).expect("link"),
+        runs.join("earlier"),
+        "runs/current still points at the earlier run"
+    );
+    drop(busy);
     assert_clean(&run);
 }
 

@@ -257,6 +257,85 @@ fn the_launcher_sent_sigint_stops_the_fleet_as_the_operator() {
 }
 
 #[test]
+fn a_second_sigint_kills_at_once_and_says_what_it_left() {
+    let _guard = fleet_lock();
+    let r = start("l2int");
+    r.signal("fleet", Signal::SIGINT);
+    r.signal("fleet", Signal::SIGINT);
+    let (got, result) = r.end();
+    assert_eq!(got, Some(130), "{result:#}");
+    assert_eq!(result["ended"]["by"], "operator");
+    let hurried = result["supervisor"]
+        .as_array()
+        .expect("supervisor events")
+        .iter()
+        .any(|e| e["event"] == "hurried");
+    assert!(
+        hurried,
+        "the second signal is recorded: {:#}",
+        result["supervisor"]
+    );
+}
+
+/// `fleet up` on a paced manifest of task 1 with its own port, as a process.
+fn up(name: &str) -> Run {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("run");
+    let run = run_id(name);
+    let manifest = dir.path().join("task1.toml");
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/manifests/task1-paced.toml"),
+    )
+    .expect("the shipped manifest");
+    std::fs::write(
+        &manifest,
+        shipped.replace("[master]\n", &format!("[master]\nport = {}\n", free_port())),
+    )
+    .expect("manifest");
+    let child = ChildGuard::spawn(
+        Command::new(bin("fleet"))
+            .args(["up", "--json", "--pace", "3", "--timeout-s", "120"])
+            .arg(&manifest)
+            .args(["--run-id", &run])
+            .arg("--out")
+            .arg(&out)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null()),
+    );
+    let r = Run {
+        child,
+        run,
+        out,
+        _dir: dir,
+    };
+    wait_for(Duration::from_secs(60), "the run's first state", || {
+        let o = fleet(
+            &["status", "--json", "--run", r.out.to_str()?],
+            Duration::from_secs(20),
+        );
+        let v: Value = serde_json::from_str(&o.stdout).ok()?;
+        (v["master"]["decision_seq"].as_u64()? >= 2).then_some(())
+    });
+    r
+}
+
+#[test]
+fn fleet_up_sent_sigint_stops_the_fleet_as_the_operator() {
+    let _guard = fleet_lock();
+    let r = up("upint");
+    r.signal("fleet", Signal::SIGINT);
+    let (got, result) = r.end();
+    assert_eq!(got, Some(130), "{result:#}");
+    assert_eq!(reason(&result), "stopped by the operator (SIGINT)");
+    assert_eq!(result["ended"]["by"], "operator");
+    assert_eq!(
+        result["journal"]["closed"][1],
+        "stopped by the operator (SIGINT)"
+    );
+}
+
+#[test]
 fn a_frozen_launcher_continued_writes_the_end_the_master_gave_meanwhile() {
     let _guard = fleet_lock();
     let r = start("lstop");
