@@ -5,14 +5,16 @@
 //! noise levels (the default and the glove's worst), and compile to a program with
 //! the same robots.
 
+mod decide;
+
+use decide::{decide, decision};
 use manyhands_shared::PaperTask;
 use manyhands_shared::catalog::Catalog;
 use manyhands_shared::teaching::{StatesFile, TeachingData};
-use manyhands_teacher::allocate::{Allocation, allocate, table5};
-use manyhands_teacher::classify::{AnswerSource, Answers, Classification, classify};
+use manyhands_teacher::allocate::Allocation;
+use manyhands_teacher::classify::Classification;
 use manyhands_teacher::compile::{Input, compile, source_digest};
 use manyhands_teacher::demo::assemble;
-use manyhands_teacher::features::Signals;
 use manyhands_teacher::mapping::map;
 use manyhands_teacher::segment::propose;
 use manyhands_teacher::states::validate_states;
@@ -23,36 +25,6 @@ use manyhands_teacher::synth::{DEFAULT_NOISE, MAX_NOISE, SynthOptions, synthesiz
 /// pull, far from any still anchor, is where a drifting velocity estimate shows.
 fn seeds(task: PaperTask) -> u64 {
     if task == PaperTask::Task4 { 30 } else { 10 }
-}
-
-fn decide(data: &TeachingData, states: &StatesFile) -> (Classification, Allocation) {
-    let signals = Signals::new(data);
-    let answers = Answers {
-        flipped: states.flipped.expect("answer"),
-        flipped_from: AnswerSource::StatesFile,
-        slipped: states.slipped.expect("answer"),
-        slipped_from: AnswerSource::StatesFile,
-    };
-    let c = classify(&signals, states, answers);
-    let a = allocate(&c, states, &signals, &Catalog::paper_default());
-    (c, a)
-}
-
-/// What a user sees of the decision, as one line.
-fn decision(a: &Allocation) -> String {
-    let robots: Vec<String> = a
-        .robots
-        .iter()
-        .map(|r| format!("{} {} {}", r.id, r.robot_type, r.role))
-        .collect();
-    format!(
-        "executable {}, style {}, bimanual {}, robots [{}], Table 5: {}",
-        a.executable,
-        a.style,
-        a.bimanual,
-        robots.join(", "),
-        table5(a, &Catalog::paper_default()).decision
-    )
 }
 
 /// The robots of the compiled program, or why it did not compile.

@@ -40,6 +40,66 @@ fn process<'a>(s: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
         .unwrap_or(&serde_json::Value::Null)
 }
 
+/// `fleet status` with an operator key of another fleet says which file is wrong
+/// and exits 1 (not "master: not answering" and 0); with the key back it answers.
+fn a_bad_operator_identity_says_so(out: &Path) {
+    let state = read_json(&out.join("fleet.json"));
+    let key = PathBuf::from(
+        state["security"]["operator"]["key"]
+            .as_str()
+            .expect("the operator's key"),
+    );
+    let other = tempfile::tempdir().expect("temp dir");
+    let foreign = other.path().join("pki");
+    fleet(
+        &["pki", "make", s(&foreign), "--fleet", "other", "--robot", "lift-1"],
+        Duration::from_secs(30),
+    )
+    .assert_success();
+    let kept = std::fs::read(&key).expect("key");
+    std::fs::copy(foreign.join("operator.key"), &key).expect("a foreign key");
+    let o = fleet(&["status", "--run", s(out)], Duration::from_secs(30));
+    std::fs::write(&key, kept).expect("the key back");
+    assert_eq!(o.code(), Some(1), "{}\n{}", o.stdout, o.stderr);
+    assert!(
+        o.stderr.contains("operator.key") && o.stderr.contains("is not the one"),
+        "{}",
+        o.stderr
+    );
+    assert!(status(out).is_some(), "with its own key back, status answers");
+}
+
+#[test]
+fn pki_check_names_a_certificate_of_another_authority_and_a_key_of_another_certificate() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for (d, fleet_id) in [(&a, "a"), (&b, "b")] {
+        fleet(
+            &["pki", "make", s(d), "--fleet", fleet_id, "--robot", "lift-1"],
+            Duration::from_secs(30),
+        )
+        .assert_success();
+    }
+    fleet(&["pki", "check", s(&a)], Duration::from_secs(30)).assert_success();
+    let check = |what: &str, expect: &str| {
+        let o = fleet(&["pki", "check", s(&a)], Duration::from_secs(30));
+        assert_eq!(o.code(), Some(1), "{what}: {}", o.stderr);
+        assert!(o.stderr.contains(expect), "{what}: {}", o.stderr);
+    };
+    let pem = std::fs::read(a.join("agent-lift-1.pem")).expect("pem");
+    std::fs::copy(b.join("agent-lift-1.pem"), a.join("agent-lift-1.pem")).expect("swap");
+    check(
+        "another authority's certificate",
+        "agent-lift-1.pem: the certificate is not signed by the fleet's certificate authority",
+    );
+    std::fs::write(a.join("agent-lift-1.pem"), pem).expect("back");
+    std::fs::copy(b.join("operator.key"), a.join("operator.key")).expect("swap");
+    check(
+        "a key of another certificate",
+        "operator.key: this private key is not the one",
+    );
+}
+
 #[test]
 fn operator_kills_an_agent_then_stops_the_fleet() {
     let _guard = fleet_lock();
@@ -82,6 +142,7 @@ fn operator_kills_an_agent_then_stops_the_fleet() {
     assert_eq!(s["supervisor"]["run"], run.as_str());
     killed_agent_is_restarted(&out, &s);
     logs_are_shown_by_process(&out);
+    a_bad_operator_identity_says_so(&out);
 
     fleet(
         &["down", "--run", out.to_str().expect("utf-8")],

@@ -123,7 +123,15 @@ impl super::Message for Report {
     const KIND: super::Kind = super::Kind::Report;
     const MAX_BYTES: usize = crate::codec::limit::REPORT;
     fn decode_body(bytes: &[u8]) -> Result<Self, crate::codec::DecodeError> {
-        crate::codec::from_bytes::<Self, { crate::codec::limit::REPORT }>(bytes)
+        let r = crate::codec::from_bytes::<Self, { crate::codec::limit::REPORT }>(bytes)?;
+        match &r.kind {
+            ReportKind::StateStarted { baseline: b, .. }
+            | ReportKind::StepDone {
+                next_baseline: b, ..
+            } => b.checked()?,
+            _ => {}
+        }
+        Ok(r)
     }
 }
 

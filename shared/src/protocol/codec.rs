@@ -192,6 +192,41 @@ mod tests {
         ));
     }
 
+    /// A fuzzing find: a report whose baseline holds NaN decoded, and a NaN
+    /// baseline satisfies no stop event it is compared in. Refused now.
+    #[test]
+    fn a_baseline_that_is_not_a_number_is_refused() {
+        use crate::protocol::{Report, ReportKind, StepBaseline};
+        let report = |b: StepBaseline| Report {
+            program: ProgramHash([1; 32]),
+            robot: "lift-1".into(),
+            incarnation: 1,
+            seq: 1,
+            tick: 0,
+            time_ns: 0,
+            kind: ReportKind::StateStarted {
+                slot: 0,
+                state: 0,
+                baseline: b,
+            },
+        };
+        let fine = report(StepBaseline::default());
+        assert_eq!(decode::<Report>(&encode(&fine)).expect("fine"), fine);
+        for bad in [
+            StepBaseline {
+                travelled_m: f64::NAN,
+                ..Default::default()
+            },
+            StepBaseline {
+                lift_m: f32::INFINITY,
+                ..Default::default()
+            },
+        ] {
+            let e = decode::<Report>(&encode(&report(bad))).expect_err("refused");
+            assert!(e.to_string().contains("not a finite number"), "{e}");
+        }
+    }
+
     #[test]
     fn garbage_wrong_kind_and_version_are_refused() {
         assert!(matches!(

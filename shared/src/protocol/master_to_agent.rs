@@ -41,6 +41,36 @@ pub struct StepBaseline {
     pub time_ns: u64,
 }
 
+impl StepBaseline {
+    /// Whether every value is a finite number: a baseline of NaN or infinity
+    /// satisfies no stop event it is compared in, so one from a peer is refused when
+    /// it is decoded.
+    pub fn is_finite(&self) -> bool {
+        [
+            self.lift_m,
+            self.force_n,
+            self.opening_m,
+            self.distance_m,
+            self.load_n,
+            self.lift_load_n,
+        ]
+        .iter()
+        .all(|x| x.is_finite())
+            && self.travelled_m.is_finite()
+    }
+
+    /// `Ok` for a finite baseline, else the decode error that refuses its message.
+    pub fn checked(&self) -> Result<(), crate::codec::DecodeError> {
+        if self.is_finite() {
+            Ok(())
+        } else {
+            Err(crate::codec::DecodeError::Malformed(
+                "a step baseline holds a value that is not a finite number".into(),
+            ))
+        }
+    }
+}
+
 /// What a decision says.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, bincode::Encode, bincode::Decode)]
 pub enum DecisionKind {
@@ -155,7 +185,14 @@ impl super::Message for Decision {
     const KIND: super::Kind = super::Kind::Decision;
     const MAX_BYTES: usize = crate::codec::limit::DECISION;
     fn decode_body(bytes: &[u8]) -> Result<Self, crate::codec::DecodeError> {
-        crate::codec::from_bytes::<Self, { crate::codec::limit::DECISION }>(bytes)
+        let d = crate::codec::from_bytes::<Self, { crate::codec::limit::DECISION }>(bytes)?;
+        if let DecisionKind::Resync {
+            baseline: Some(b), ..
+        } = &d.kind
+        {
+            b.checked()?;
+        }
+        Ok(d)
     }
 }
 

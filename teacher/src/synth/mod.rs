@@ -11,6 +11,7 @@
 pub mod movements;
 pub mod noise;
 pub mod raster;
+pub mod sampling;
 pub mod script;
 pub mod tasks;
 pub mod video;
