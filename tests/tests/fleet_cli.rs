@@ -52,7 +52,15 @@ fn a_bad_operator_identity_says_so(out: &Path) {
     let other = tempfile::tempdir().expect("temp dir");
     let foreign = other.path().join("pki");
     fleet(
-        &["pki", "make", s(&foreign), "--fleet", "other", "--robot", "lift-1"],
+        &[
+            "pki",
+            "make",
+            s(&foreign),
+            "--fleet",
+            "other",
+            "--robot",
+            "lift-1",
+        ],
         Duration::from_secs(30),
     )
     .assert_success();
@@ -66,7 +74,10 @@ fn a_bad_operator_identity_says_so(out: &Path) {
         "{}",
         o.stderr
     );
-    assert!(status(out).is_some(), "with its own key back, status answers");
+    assert!(
+        status(out).is_some(),
+        "with its own key back, status answers"
+    );
 }
 
 #[test]
@@ -75,7 +86,15 @@ fn pki_check_names_a_certificate_of_another_authority_and_a_key_of_another_certi
     let (a, b) = (dir.path().join("a"), dir.path().join("b"));
     for (d, fleet_id) in [(&a, "a"), (&b, "b")] {
         fleet(
-            &["pki", "make", s(d), "--fleet", fleet_id, "--robot", "lift-1"],
+            &[
+                "pki",
+                "make",
+                s(d),
+                "--fleet",
+                fleet_id,
+                "--robot",
+                "lift-1",
+            ],
             Duration::from_secs(30),
         )
         .assert_success();

@@ -151,7 +151,12 @@ mod tests {
         let c = clock.apply(&l, 7);
         assert_eq!(c.right.len(), l.right.len());
         for (x, y) in l.right.iter().zip(&c.right) {
-            assert!((y.t_ms - (x.t_ms * 1.005 + 50.0)).abs() <= 0.06, "{} {}", x.t_ms, y.t_ms);
+            assert!(
+                (y.t_ms - (x.t_ms * 1.005 + 50.0)).abs() <= 0.06,
+                "{} {}",
+                x.t_ms,
+                y.t_ms
+            );
         }
         assert_eq!(c.left, l.left, "the left glove's clock is right");
     }
