@@ -206,6 +206,38 @@ fn the_label_alone_does_not_change_the_hash() {
     );
 }
 
+/// A program whose hash is right but which carries a speed or an event value that
+/// is not a number (written by another tool, or by hand) is refused on load,
+/// naming the step: no robot is commanded a NaN.
+#[test]
+fn a_value_that_is_not_a_number_is_refused_on_load() {
+    use manyhands_shared::program::{Action, StopEvent};
+    let a = compiled(PaperTask::Task1, None).expect("compiles");
+    let mut speed = a.program.clone();
+    let step = &mut speed.machines[0].states[0].steps[0];
+    step.actions = vec![Action::Drive {
+        speed_mps: f32::NAN,
+    }];
+    let mut event = a.program.clone();
+    event.machines[0].states[0].steps[0].until = StopEvent::AnyOf {
+        events: vec![
+            StopEvent::Contact,
+            StopEvent::ForceAbove {
+                newtons: f32::INFINITY,
+            },
+        ],
+    };
+    for bad in [speed, event] {
+        let (bytes, _) = encode_program(&bad);
+        let e = decode_program(&bytes).expect_err("refused");
+        assert!(
+            e.to_string()
+                .contains("step 0: a value that is not a finite number"),
+            "{e}"
+        );
+    }
+}
+
 #[test]
 fn damaged_programs_are_refused() {
     let c = compiled(PaperTask::Task1, None).expect("compiles");

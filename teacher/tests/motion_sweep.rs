@@ -15,7 +15,7 @@ use manyhands_teacher::demo::{assemble, read_glove_csv, write_glove_csv};
 use manyhands_teacher::features::Signals;
 use manyhands_teacher::states::{parse_states, validate_states};
 use manyhands_teacher::synth::movements::{hold_still, move_object};
-use manyhands_teacher::synth::noise::Noise;
+use manyhands_teacher::synth::noise::{ImuProfile, Noise};
 use manyhands_teacher::synth::tasks::TaskScript;
 use manyhands_teacher::synth::{DEFAULT_NOISE, render_task};
 
@@ -29,7 +29,12 @@ const HORIZONTAL: [(Vec3, &str); 2] = [(Vec3::X, "+x"), (Vec3::new(0.0, -1.0, 0.
 /// `teacher explain --json`'s answer for a script, through the glove CSV and the
 /// states TOML, as a user's files would go.
 fn explain(ts: &TaskScript, seed: u64) -> serde_json::Value {
-    let s = render_task(ts, seed, Noise::glove(DEFAULT_NOISE));
+    explain_with(ts, seed, Noise::glove(DEFAULT_NOISE))
+}
+
+/// [`explain`] with a glove that errs as `noise` says.
+fn explain_with(ts: &TaskScript, seed: u64, noise: Noise) -> serde_json::Value {
+    let s = render_task(ts, seed, noise);
     let csv = write_glove_csv(&s.log);
     let log = read_glove_csv(csv.as_bytes(), "sweep").expect("the written CSV reads back");
     let states = parse_states(&s.states.to_toml(), "sweep").expect("states read back");
@@ -200,4 +205,82 @@ fn still_holds_do_not_move() {
         "{moving}/{cases} still holds reported as moving\n{table}\n{}",
         which.join("\n")
     );
+}
+
+/// Seeds per case of [`imu_profiles_from_datasheets`].
+const PROFILE_SEEDS: u64 = 8;
+
+/// The named IMUs of `teacher synth --imu` (their datasheets' figures): per
+/// profile, movements of 10 and 20 cm at 3–10 cm/s seen with the right direction,
+/// and still holds of 3–10 s said still for sure (`none`, certainty `sure`, not
+/// `cannot_tell`), and no hold ever claimed as motion (a motion word the teacher
+/// is sure of). The goal is 95 % of each: the BNO055 class reaches it for both,
+/// the MPU-6050 class for the movements; its holds come out `cannot_tell` (never
+/// claimed as motion) in more than half the seeds, so they have the floor they
+/// reach today (printed; a change that does worse fails).
+#[test]
+fn imu_profiles_from_datasheets() {
+    // (profile, movements seen, holds said still): the floors.
+    let floors = [
+        (ImuProfile::Bno055, 0.95, 0.95),
+        (ImuProfile::Mpu6050, 0.95, 0.4),
+    ];
+    let mut table = String::from(
+        "\nprofile   | movements seen, right direction | still holds said still (sure)\n",
+    );
+    let mut under = Vec::new();
+    for (profile, moved_floor, still_floor) in floors {
+        let noise = profile.noise(DEFAULT_NOISE);
+        let (mut seen, mut moved, mut wrong) = (0, 0, Vec::new());
+        for (dir, word) in VERTICAL.iter().chain(HORIZONTAL.iter()) {
+            for d in [0.10, 0.20] {
+                for v in [0.03, 0.05, 0.10] {
+                    let ts = move_object(dir.scale(d), v, false);
+                    for seed in 0..PROFILE_SEEDS {
+                        let got = motions(&explain_with(&ts, 9000 + seed, noise));
+                        moved += 1;
+                        match got.first().map(String::as_str) {
+                            Some(m) if m == *word => seen += 1,
+                            Some("none") | None => {}
+                            Some(m) => wrong.push(format!(
+                                "{profile:?} {word} {d} m at {v} m/s seed {seed}: {m}"
+                            )),
+                        }
+                    }
+                }
+            }
+        }
+        let (mut still, mut held, mut moving) = (0, 0, 0);
+        for duration_s in [3.0, 5.0, 10.0] {
+            let ts = hold_still(duration_s, false);
+            for seed in 0..PROFILE_SEEDS {
+                let a = explain_with(&ts, 9500 + seed, noise);
+                let h = &a["per_hand"][0];
+                held += 1;
+                let m = h["motion"].as_str().unwrap_or("?");
+                if m == "none" && h["motion_certainty"] == "sure" {
+                    still += 1;
+                }
+                // Claimed as motion: a motion word the teacher is sure of.
+                if m != "none" && h["motion_certainty"] == "sure" {
+                    moving += 1;
+                }
+            }
+        }
+        let (moved_share, still_share) = (seen as f64 / moved as f64, still as f64 / held as f64);
+        table.push_str(&format!(
+            "{profile:?} | {seen}/{moved} ({:.0} %), {} wrong direction | {still}/{held} ({:.0} %), {moving} claimed as motion\n",
+            moved_share * 100.0,
+            wrong.len(),
+            still_share * 100.0
+        ));
+        if moved_share < moved_floor || still_share < still_floor || !wrong.is_empty() || moving > 0
+        {
+            under.push(format!(
+                "{profile:?}: {wrong:?}, {moving} holds claimed as motion"
+            ));
+        }
+    }
+    println!("{table}");
+    assert!(under.is_empty(), "{}\n{table}", under.join("\n"));
 }

@@ -148,10 +148,9 @@ def teach(a):
         unanswered = read_states(os.path.join(d, "states.toml"))
         assert "flipped" not in unanswered and "slipped" not in unanswered
 
-        if a.task == "task3":
-            correct_task3(page, person, shots)
-        if a.task == "task4":
-            correct_task4(page, person, shots)
+        # Teach once: the proposal as it is, no correction (the robots end holding
+        # what the demonstrator let go of after the task; the decision and the run
+        # come from the proposal alone).
         for q in ("flipped", "slipped"):
             answer = "yes" if truth[q] else "no"
             person.click(f"answer {q} {answer}", f"#questions [data-question='{q}'] [data-answer='{answer}']")
@@ -161,6 +160,8 @@ def teach(a):
         verdict = page.text_content("#verdict")
         assert_speaks_to_a_person(page, "taught")
         result["person"] = {"actions": len(person.actions), "what": person.actions, "seconds": round(person.seconds(), 2)}
+        assert len(person.actions) == 3, f"propose and the two answers, nothing else: {person.actions}"
+
         shots(page, "taught")
         check_drag_saves(page, d, frames, result)
         states = read_states(os.path.join(d, "states.toml"))
@@ -198,55 +199,6 @@ def teach(a):
         assert not errors, errors
         ctx.close()
     print(json.dumps(result))
-
-
-def correct_task3(page, person, shots):
-    """Task 3 is to lift the scale: the demonstrator's final release, after the
-    lift was shown, is not part of the task (Table 3 ends with the hold)."""
-    last = page.locator(".state[data-hand='right']").last
-    assert last.get_attribute("data-name") == "release", last.get_attribute("data-name")
-    person.act("select the final release", lambda: last.click())
-    person.act("delete it", lambda: page.keyboard.press("Delete"))
-    saved(page)
-    shots(page, "corrected")
-
-
-def correct_task4(page, person, shots):
-    """Task 4's proposal ends the left hand with a hold after the pull-out and a
-    release: the person renames the hold Keep State, deletes the final release (the demonstrator letting go), makes the two holds
-    start together (Table 3's rows: they share the force), and ends the right
-    hand's last hold where the left's ends, before that hand let go too (held to
-    its end, the hold reads as a release and the chair folds back)."""
-    lefts = page.locator(".state[data-hand='left']")
-    names = lefts.evaluate_all("els => els.map(e => [e.dataset.name, Number(e.dataset.startMs), Number(e.dataset.endMs)])")
-    pull = next(n for n in names if n[0] == "pull")
-    after = [n for n in names if n[1] >= pull[2] - 1]
-    assert [n[0] for n in after] == ["hold", "release"], after
-    person.click("select the hold after the pull-out", f".state[data-hand='left'][data-start-ms='{after[0][1]}']")
-    person.click("rename", "#btn-rename")
-    person.act("type Keep State", lambda: (page.fill("#rename-input", "Keep State"), page.press("#rename-input", "Enter")))
-    saved(page)
-    person.click("select the final release", f".state[data-hand='left'][data-start-ms='{after[-1][1]}']")
-    person.act("delete it", lambda: page.keyboard.press("Delete"))
-    saved(page)
-    rights = page.locator(".state[data-hand='right']").evaluate_all(
-        "els => els.map(e => [e.dataset.name, Number(e.dataset.startMs), Number(e.dataset.endMs)])"
-    )
-    right_pull = next(n for n in rights if n[0] == "pull")
-    handle = page.locator(".state[data-hand='left'][data-name='pull'] .handle.end").bounding_box()
-    x0, y = handle["x"] + handle["width"] / 2, handle["y"] + handle["height"] / 2
-    x1, _ = lane_x(page, "left", right_pull[2])
-    person.act("drag the left pull-out's end to the right's", lambda: drag(page, x0, y, x1))
-    saved(page)
-    keep = page.locator(".state[data-hand='left'][data-name='Keep State']")
-    keep_end = float(keep.get_attribute("data-end-ms"))
-    last = page.locator(".state[data-hand='right']").last
-    handle = last.locator(".handle.end").bounding_box()
-    x0, y = handle["x"] + handle["width"] / 2, handle["y"] + handle["height"] / 2
-    x1, _ = lane_x(page, "right", keep_end)
-    person.act("drag the right's last hold to end with the left's", lambda: drag(page, x0, y, x1))
-    saved(page)
-    shots(page, "corrected")
 
 
 def right_states(path, hand="right"):

@@ -236,10 +236,26 @@ pub fn fleet_lock() -> std::sync::MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// A TCP port free on 127.0.0.1 at the time of asking.
+/// A TCP port free on 127.0.0.1 at the time of asking, below the kernel's
+/// ephemeral range (32768–60999 by default): a port the kernel hands out for
+/// port 0 may meanwhile go to the launcher's own link proxies or to an outgoing
+/// connection's source, and the master then cannot listen on it. Each test
+/// process starts at its own place in 20000–32000 and never asks for a port
+/// twice.
 pub fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a free port");
-    l.local_addr().expect("local address").port()
+    use std::sync::atomic::{AtomicU32, Ordering};
+    const LO: u32 = 20_000;
+    const SPAN: u32 = 12_000;
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let start = (std::process::id().wrapping_mul(2_654_435_761)) % SPAN;
+    for _ in 0..SPAN {
+        let k = NEXT.fetch_add(1, Ordering::Relaxed);
+        let port = (LO + (start + k) % SPAN) as u16;
+        if std::net::TcpListener::bind(("127.0.0.1", port)).is_ok() {
+            return port;
+        }
+    }
+    panic!("no free TCP port in {LO}–{}", LO + SPAN)
 }
 
 /// A run id unique to this test process and `name`.

@@ -159,6 +159,21 @@ fn operator_kills_an_agent_then_stops_the_fleet() {
         },
     );
     assert_eq!(s["supervisor"]["run"], run.as_str());
+    // Someone watches the run to its end: the whole status once, then changes.
+    let mut watch = ChildGuard::spawn(
+        Command::new(bin("fleet"))
+            .args(["watch", "--run", out.to_str().expect("utf-8")])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null()),
+    );
+    let watched = watch.child().stdout.take().expect("watch's stdout");
+    let lines = std::thread::spawn(move || {
+        use std::io::BufRead;
+        std::io::BufReader::new(watched)
+            .lines()
+            .map_while(Result::ok)
+            .collect::<Vec<String>>()
+    });
     killed_agent_is_restarted(&out, &s);
     logs_are_shown_by_process(&out);
     a_bad_operator_identity_says_so(&out);
@@ -170,6 +185,32 @@ fn operator_kills_an_agent_then_stops_the_fleet() {
     .assert_success();
     let status = up.wait_timeout(Duration::from_secs(60));
     assert!(!status.success(), "a run stopped by hand did not succeed");
+    watch.wait_timeout(Duration::from_secs(60));
+    let events: Vec<serde_json::Value> = lines
+        .join()
+        .expect("the watch's lines")
+        .iter()
+        .map(|l| serde_json::from_str(l).expect("watch prints JSON lines"))
+        .collect();
+    let kinds: Vec<&str> = events
+        .iter()
+        .map(|e| e["event"].as_str().unwrap_or("?"))
+        .collect();
+    assert_eq!(
+        kinds.iter().filter(|k| **k == "status").count(),
+        1,
+        "the whole status once: {kinds:?}"
+    );
+    let changed: Vec<&serde_json::Value> =
+        events.iter().filter(|e| e["event"] == "changed").collect();
+    assert!(!changed.is_empty(), "then what changed: {kinds:?}");
+    assert!(
+        changed
+            .iter()
+            .all(|e| e["changes"].as_object().is_some_and(|c| !c.is_empty())),
+        "each change by its path: {changed:?}"
+    );
+    assert_eq!(kinds.last(), Some(&"end"), "{kinds:?}");
     let r = read_json(&out.join("result.json"));
     assert_eq!(r["ended"]["by"], "fleet down");
     assert_eq!(r["journal"]["torn"], false);

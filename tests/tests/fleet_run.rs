@@ -323,5 +323,23 @@ fn task2_without_the_support_the_scale_slides_away() {
         .collect();
     assert!(failed.contains(&"pivot_shift_m"), "{failed:?}");
     assert!(o.stdout.contains(&format!("  why: {why}")), "{}", o.stdout);
+    // What a person reads: events as sentences in robot time (no raw JSON), and
+    // how to draw the timeline at the end.
+    let lines: Vec<&str> = o.stdout.lines().collect();
+    assert!(
+        lines
+            .iter()
+            .filter(|l| l.trim_start().starts_with("at "))
+            .all(|l| l.contains(" s robot time: ") && !l.contains('{')),
+        "{}",
+        o.stdout
+    );
+    assert!(
+        lines
+            .last()
+            .is_some_and(|l| l.starts_with("timeline: `fleet timeline ")),
+        "{}",
+        o.stdout
+    );
     assert_clean(&run);
 }

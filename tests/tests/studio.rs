@@ -85,12 +85,9 @@ fn teach(task: &str, flipped: &str, slipped: &str, decision: &str) {
         serde_json::to_string_pretty(&r).expect("json"),
     )
     .expect("write result");
-    // Task 4's states take two corrections more than the others' (docs/studio-api.md).
-    let goal = if task == "task4" { 11 } else { 10 };
-    assert!(
-        actions <= goal,
-        "{task}: {actions} actions (goal: {goal} or fewer)"
-    );
+    // Taught once: the proposal and the two answers, no correction
+    // (docs/studio-api.md, "The scripted person").
+    assert_eq!(actions, 3, "{task}: {:?}", r["person"]["what"]);
     // The page compiled what the command line compiles, and the run succeeded.
     let fleet = &r["fleet"];
     let hash = fleet["hash"].as_str().expect("hash");

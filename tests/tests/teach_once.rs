@@ -16,7 +16,11 @@ use manyhands_shared::catalog::Catalog;
 use manyhands_shared::teaching::StatesFile;
 use manyhands_teacher::demo::assemble;
 use manyhands_teacher::segment::propose;
-use manyhands_teacher::synth::{DEFAULT_NOISE, MAX_NOISE, SynthOptions, synthesize};
+use manyhands_teacher::synth::noise::Noise;
+use manyhands_teacher::synth::tasks::script;
+use manyhands_teacher::synth::{
+    DEFAULT_NOISE, MAX_NOISE, SynthOptions, Synthesized, render_task, synthesize,
+};
 use manyhands_world::Scene;
 
 /// Seeds per task and noise level in the suite; `MANYHANDS_TEACH_ONCE_SEEDS`
@@ -35,7 +39,7 @@ fn seeds() -> u64 {
 const MAX_TICKS: u64 = 12_000;
 
 /// What the person hands the teacher: the proposal and the two answers.
-fn proposal_of(s: &manyhands_teacher::synth::Synthesized) -> StatesFile {
+fn proposal_of(s: &Synthesized) -> StatesFile {
     let data = assemble(s.log.clone(), Some(s.frames.clone()));
     let mut p = propose(&data);
     p.flipped = s.states.flipped;
@@ -56,9 +60,15 @@ enum Taught {
 /// holds and every robot finished, else what happened.
 fn taught_once(task: PaperTask, seed: u64, noise: f64, taught: Taught) -> Result<(), String> {
     let s = synthesize(SynthOptions { task, seed, noise }).map_err(|e| e.to_string())?;
+    run_taught(task, &s, seed, taught)
+}
+
+/// Runs the synthesised demonstration `s` of `task` taught as `taught`, in the
+/// task's scene perturbed by `seed`.
+fn run_taught(task: PaperTask, s: &Synthesized, seed: u64, taught: Taught) -> Result<(), String> {
     let data = assemble(s.log.clone(), Some(s.frames.clone()));
     let states = match taught {
-        Taught::Proposal => proposal_of(&s),
+        Taught::Proposal => proposal_of(s),
         Taught::HandMade => s.states.clone(),
     };
     let program = compile_teaching(
@@ -125,6 +135,71 @@ fn proposals_alone_do_every_paper_task_in_the_world() {
     assert!(
         short.is_empty(),
         "tasks under {:.0} %: {}\n{}\nfailed:\n{}",
+        AT_LEAST * 100.0,
+        short.join(", "),
+        table.join("\n"),
+        failed.join("\n")
+    );
+}
+
+/// Seeds per demonstration of [`other_demonstrations`].
+const OTHER_SEEDS: u64 = 5;
+
+/// Demonstrations other than the paper's four, by name: each task done briskly
+/// (0.75 of its time) and slowly (1.5), and the one-hand tasks done by the left
+/// hand (the right resting).
+fn other_demonstrations() -> Vec<(
+    String,
+    PaperTask,
+    manyhands_teacher::synth::tasks::TaskScript,
+)> {
+    let mut v = Vec::new();
+    for task in PaperTask::ALL {
+        for factor in [0.75, 1.5] {
+            v.push((
+                format!("{task} ×{factor} time"),
+                task,
+                script(task).stretched(factor),
+            ));
+        }
+    }
+    for task in [PaperTask::Task1, PaperTask::Task3] {
+        v.push((
+            format!("{task} by the left hand"),
+            task,
+            script(task).mirrored(),
+        ));
+    }
+    v
+}
+
+#[test]
+fn proposals_alone_do_demonstrations_other_than_the_papers() {
+    let mut failed = Vec::new();
+    let mut table = Vec::new();
+    let mut short = Vec::new();
+    for (name, task, ts) in other_demonstrations() {
+        let mut ok = 0;
+        for seed in 1..=OTHER_SEEDS {
+            let s = render_task(
+                &ts,
+                seed.wrapping_mul(7919) ^ task as u64,
+                Noise::glove(DEFAULT_NOISE),
+            );
+            match run_taught(task, &s, seed, Taught::Proposal) {
+                Ok(()) => ok += 1,
+                Err(e) => failed.push(format!("{name} seed {seed}: {e}")),
+            }
+        }
+        table.push(format!("{name}: {ok}/{OTHER_SEEDS}"));
+        if (ok as f64) < AT_LEAST * OTHER_SEEDS as f64 {
+            short.push(name);
+        }
+    }
+    eprintln!("{}\nfailed:\n{}", table.join("\n"), failed.join("\n"));
+    assert!(
+        short.is_empty(),
+        "under {:.0} %: {}\n{}\nfailed:\n{}",
         AT_LEAST * 100.0,
         short.join(", "),
         table.join("\n"),

@@ -269,3 +269,51 @@ fn a_demonstration_directory_is_taken_by_classify() {
         o.stderr
     );
 }
+
+/// Messages that name the next step name the right one for how the user got
+/// there: no states → `teacher segment` on what was given; `segment --compare`
+/// says what it wrote; `fleet run DIR` without a scene names `--scene` and
+/// `scene.toml`.
+#[test]
+fn messages_name_the_next_step() {
+    let dir = tempfile::tempdir().expect("dir");
+    let demo = dir.path().join("demo");
+    let d = demo.to_str().expect("utf-8");
+    teacher(&["synth", "--task", "task1", "--out", d]).assert_success();
+    let truth = demo.join("truth.toml");
+    std::fs::rename(demo.join("states.toml"), &truth).expect("move the states away");
+    let o = teacher(&["explain", d]);
+    assert_eq!(o.code(), Some(1), "{}", o.stderr);
+    assert!(
+        o.stderr.contains(&format!(
+            "propose them with `teacher segment {d} --out states.toml`"
+        )),
+        "{}",
+        o.stderr
+    );
+    let proposed = dir.path().join("proposed.toml");
+    let p = proposed.to_str().expect("utf-8");
+    let o = teacher(&[
+        "segment",
+        d,
+        "--out",
+        p,
+        "--compare",
+        truth.to_str().expect("utf-8"),
+    ]);
+    o.assert_success();
+    assert!(
+        format!("{}{}", o.stdout, o.stderr).contains(&format!("wrote {p} (")),
+        "{}\n{}",
+        o.stdout,
+        o.stderr
+    );
+    std::fs::rename(&truth, demo.join("states.toml")).expect("the states back");
+    let o = manyhands_tests::fleet(&["run", d], std::time::Duration::from_secs(60));
+    assert_eq!(o.code(), Some(1), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("has no scene.toml: give --scene") && o.stderr.contains("scene.toml in"),
+        "{}",
+        o.stderr
+    );
+}

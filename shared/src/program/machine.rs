@@ -60,6 +60,24 @@ pub enum Action {
 }
 
 impl Action {
+    /// Every number the behavior carries.
+    pub fn numbers(&self) -> Vec<f32> {
+        match self {
+            Action::OpenGripper { opening_m } => vec![*opening_m],
+            Action::CloseGripper { force_n } => vec![*force_n],
+            Action::LiftTo {
+                target: LiftTarget::Metres { m },
+            } => vec![*m],
+            Action::LiftTo {
+                target: LiftTarget::GraspSite,
+            } => vec![],
+            Action::Lift { speed_mps, .. } | Action::Drive { speed_mps } => vec![*speed_mps],
+            Action::Turn { rate_radps } => vec![*rate_radps],
+            Action::Push { force_n, speed_mps } => vec![*force_n, *speed_mps],
+            Action::Hold | Action::Support | Action::Wait => vec![],
+        }
+    }
+
     /// The behavior's name as the behavior library lists it.
     pub fn name(&self) -> &'static str {
         match self {
@@ -263,6 +281,20 @@ impl std::fmt::Display for StopEvent {
 }
 
 impl StopEvent {
+    /// Every number the event compares with (those of its alternatives too).
+    pub fn numbers(&self) -> Vec<f32> {
+        match self {
+            StopEvent::Value { value: x, .. }
+            | StopEvent::ForceAbove { newtons: x }
+            | StopEvent::ForceBelow { newtons: x }
+            | StopEvent::Distance { metres: x }
+            | StopEvent::Changed { by: x, .. }
+            | StopEvent::Stalled { within: x, .. } => vec![*x],
+            StopEvent::AnyOf { events } => events.iter().flat_map(StopEvent::numbers).collect(),
+            StopEvent::Contact | StopEvent::Reached | StopEvent::Timeout { .. } => vec![],
+        }
+    }
+
     /// The sensors the event watches (none for contact, reached and timeout).
     pub fn sensors(&self) -> Vec<Sensor> {
         match self {

@@ -45,6 +45,15 @@ pub fn verify(p: &FleetProgram) -> Result<Method, String> {
             if s.steps.is_empty() {
                 return Err(format!("robot {} state {:?} has no steps", r.id, s.name));
             }
+            for (k, step) in s.steps.iter().enumerate() {
+                let numbers = step.actions.iter().flat_map(|a| a.numbers());
+                if numbers.chain(step.until.numbers()).any(|x| !x.is_finite()) {
+                    return Err(format!(
+                        "robot {} state {:?} step {k}: a value that is not a finite number",
+                        r.id, s.name
+                    ));
+                }
+            }
         }
     }
     let rebuilt = build_net(&p.machines, &p.syncs).map_err(|e| e.to_string())?;

@@ -139,7 +139,12 @@ impl super::Message for Heartbeat {
     const KIND: super::Kind = super::Kind::Heartbeat;
     const MAX_BYTES: usize = crate::codec::limit::HEARTBEAT;
     fn decode_body(bytes: &[u8]) -> Result<Self, crate::codec::DecodeError> {
-        crate::codec::from_bytes::<Self, { crate::codec::limit::HEARTBEAT }>(bytes)
+        let h = crate::codec::from_bytes::<Self, { crate::codec::limit::HEARTBEAT }>(bytes)?;
+        // The decisions it witnesses are the master's, and as checked as they.
+        for d in h.witness.iter().flat_map(|w| &w.decisions) {
+            d.numbers_checked()?;
+        }
+        Ok(h)
     }
 }
 

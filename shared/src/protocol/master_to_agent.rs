@@ -181,17 +181,25 @@ pub fn sealed_by(key: &[u8; 32], d: &Decision) -> bool {
     seal(key, d) == d.seal
 }
 
+impl Decision {
+    /// `Ok` when every number the decision carries is finite (a resync's
+    /// baseline), else the decode error that refuses it.
+    pub fn numbers_checked(&self) -> Result<(), crate::codec::DecodeError> {
+        match &self.kind {
+            DecisionKind::Resync {
+                baseline: Some(b), ..
+            } => b.checked(),
+            _ => Ok(()),
+        }
+    }
+}
+
 impl super::Message for Decision {
     const KIND: super::Kind = super::Kind::Decision;
     const MAX_BYTES: usize = crate::codec::limit::DECISION;
     fn decode_body(bytes: &[u8]) -> Result<Self, crate::codec::DecodeError> {
         let d = crate::codec::from_bytes::<Self, { crate::codec::limit::DECISION }>(bytes)?;
-        if let DecisionKind::Resync {
-            baseline: Some(b), ..
-        } = &d.kind
-        {
-            b.checked()?;
-        }
+        d.numbers_checked()?;
         Ok(d)
     }
 }

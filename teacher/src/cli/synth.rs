@@ -7,7 +7,8 @@ use anyhow::{Context, Result};
 
 use manyhands_shared::PaperTask;
 
-use crate::synth::{DEFAULT_NOISE, SynthOptions, synthesize, write_to_dir};
+use crate::synth::noise::ImuProfile;
+use crate::synth::{DEFAULT_NOISE, SynthOptions, synthesize_with_imu, write_to_dir};
 
 /// Arguments of `teacher synth`.
 #[derive(Debug, clap::Args)]
@@ -21,6 +22,10 @@ pub struct Args {
     /// Force-sensor error as a fraction, up to the glove's 0.3.
     #[arg(long, default_value_t = DEFAULT_NOISE)]
     noise: f64,
+    /// The glove's IMU: `glove` (the synth's own), `mpu6050` (a cheap MEMS part) or
+    /// `bno055` (a better one); their figures are in the README.
+    #[arg(long, value_enum, default_value_t = ImuProfile::Glove)]
+    imu: ImuProfile,
     /// Directory for glove.csv, frames.csv and states.toml.
     #[arg(long)]
     out: PathBuf,
@@ -36,7 +41,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         seed: a.seed,
         noise: a.noise,
     };
-    let s = synthesize(opts)?;
+    let s = synthesize_with_imu(opts, a.imu)?;
     let files = write_to_dir(&s, &a.out, opts)
         .with_context(|| format!("cannot write into {}", a.out.display()))?;
     println!(

@@ -66,6 +66,14 @@ pub struct BadNoise(pub f64);
 
 /// Synthesises one of the paper's demonstrations.
 pub fn synthesize(opts: SynthOptions) -> Result<Synthesized, BadNoise> {
+    synthesize_with_imu(opts, noise::ImuProfile::Glove)
+}
+
+/// Synthesises one of the paper's demonstrations with a glove of the IMU `imu`.
+pub fn synthesize_with_imu(
+    opts: SynthOptions,
+    imu: noise::ImuProfile,
+) -> Result<Synthesized, BadNoise> {
     if !(opts.noise.is_finite() && (0.0..=MAX_NOISE).contains(&opts.noise)) {
         return Err(BadNoise(opts.noise));
     }
@@ -73,7 +81,7 @@ pub fn synthesize(opts: SynthOptions) -> Result<Synthesized, BadNoise> {
     Ok(render_task(
         &ts,
         opts.seed ^ (opts.task as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-        Noise::glove(opts.noise),
+        imu.noise(opts.noise),
     ))
 }
 

@@ -82,6 +82,53 @@ impl Noise {
     }
 }
 
+/// A named IMU for a synthesised glove (`teacher synth --imu`), its errors from
+/// the typical figures of its datasheet.
+///
+/// | profile | accelerometer noise density | per sample at 35 ms | bias after start-up, walk | tilt error |
+/// |---|---|---|---|---|
+/// | `glove` (default) | ≈ 150–250 µg/√Hz, averaged to the glove's rate | 0.006 + 0.02·noise m/s² | 0.02 m/s², 0.00015 m/s²/√s | 0.5–1° |
+/// | `mpu6050` (InvenSense MPU-6050: 400 µg/√Hz; gyro 0.005 °/s/√Hz) | 400 µg/√Hz through its 44 Hz low-pass, sampled without averaging | 0.026 m/s² | 0.03 m/s², 0.0004 m/s²/√s | 1–2° |
+/// | `bno055` (Bosch BNO055: 150 µg/√Hz; gyro 0.014 °/s/√Hz) | 150 µg/√Hz through its 62.5 Hz bandwidth | 0.012 m/s² | 0.02 m/s², 0.00015 m/s²/√s | 0.5–1° |
+///
+/// The per-sample figure is the density times the square root of the bandwidth
+/// the part samples (400 µg·√44 Hz ≈ 2.7 mg); the bias is what remains after the
+/// glove's start-up zeroing, walking with the part's warming on a hand; the tilt
+/// is the fusion filter's (a cheap part's on-chip fusion errs more).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ImuProfile {
+    /// The synthesised glove's own figures ([`Noise::glove`]).
+    #[default]
+    Glove,
+    /// A cheap MEMS part of the MPU-6050 class.
+    Mpu6050,
+    /// A better part with on-chip fusion, of the BNO055 class.
+    Bno055,
+}
+
+impl ImuProfile {
+    /// The errors of a glove with this IMU whose force sensors err by up to
+    /// `force_rel`.
+    pub fn noise(self, force_rel: f64) -> Noise {
+        let glove = Noise::glove(force_rel);
+        match self {
+            ImuProfile::Glove => glove,
+            ImuProfile::Mpu6050 => Noise {
+                accel_white_mps2: 0.026,
+                bias_start_mps2: 0.03,
+                bias_walk_mps2_per_sqrt_s: 0.000_4,
+                tilt_start_deg: [1.0, 2.0],
+                tilt_walk_deg_per_sqrt_s: 0.002,
+                ..glove
+            },
+            ImuProfile::Bno055 => Noise {
+                accel_white_mps2: 0.012,
+                ..glove
+            },
+        }
+    }
+}
+
 /// A standard normal draw (Box–Muller: two uniforms, one normal).
 pub fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = rng.r#gen::<f64>().max(1e-12);

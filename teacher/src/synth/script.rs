@@ -120,6 +120,25 @@ impl HandScript {
     pub fn duration_s(&self) -> f64 {
         self.end_s()
     }
+
+    /// The same demonstration done `factor` times as slowly (0.75: briskly, 1.5:
+    /// slowly): every time and duration scaled, the distances and forces kept.
+    pub fn stretched(&self, factor: f64) -> HandScript {
+        HandScript {
+            initial_orientation: self.initial_orientation,
+            phases: self
+                .phases
+                .iter()
+                .map(|p| Phase {
+                    start_s: p.start_s * factor,
+                    end_s: p.end_s * factor,
+                    force_ramp_s: p.force_ramp_s.map(|t| t * factor),
+                    turn_s: p.turn_s.map(|t| t * factor),
+                    ..p.clone()
+                })
+                .collect(),
+        }
+    }
 }
 
 /// Sets one phase's parameters; the phase is appended when the builder is dropped.

@@ -150,6 +150,37 @@ fn chair_left() -> HandScript {
     s
 }
 
+impl TaskScript {
+    /// The same task done `factor` times as slowly ([`HandScript::stretched`]).
+    pub fn stretched(&self, factor: f64) -> TaskScript {
+        TaskScript {
+            right: self.right.stretched(factor),
+            left: self.left.stretched(factor),
+            idle_marks: self
+                .idle_marks
+                .iter()
+                .map(|&(left, name, a, b)| (left, name, a * factor, b * factor))
+                .collect(),
+            ..self.clone()
+        }
+    }
+
+    /// The same task done by the other hand: the two hands' scripts swapped (for a
+    /// one-hand task, the left hand works and the right one rests).
+    pub fn mirrored(&self) -> TaskScript {
+        TaskScript {
+            right: self.left.clone(),
+            left: self.right.clone(),
+            idle_marks: self
+                .idle_marks
+                .iter()
+                .map(|&(left, name, a, b)| (!left, name, a, b))
+                .collect(),
+            ..self.clone()
+        }
+    }
+}
+
 /// The script of one paper task.
 pub fn script(task: PaperTask) -> TaskScript {
     match task {
