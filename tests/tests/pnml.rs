@@ -66,14 +66,14 @@ fn dot_labels(dot: &str) -> BTreeMap<String, String> {
         let is_net_node = (id.starts_with('p') || id.starts_with('t'))
             && id.len() > 1
             && id[1..].chars().all(|c| c.is_ascii_digit());
-        let Some(start) = rest.find("xlabel=\"") else {
+        let Some(start) = rest.find("tooltip=\"") else {
             continue;
         };
         if !is_net_node {
             continue;
         }
         let mut label = String::new();
-        let mut chars = rest[start + "xlabel=\"".len()..].chars();
+        let mut chars = rest[start + "tooltip=\"".len()..].chars();
         while let Some(c) = chars.next() {
             match c {
                 '"' => break,

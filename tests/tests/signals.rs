@@ -48,13 +48,16 @@ fn start(name: &str) -> Run {
             .stdout(Stdio::piped())
             .stderr(Stdio::null()),
     );
-    let r = Run {
+    running(Run {
         child,
         run,
         out,
         _dir: dir,
-    };
-    // Running: the master has authorized the robot's first state.
+    })
+}
+
+/// `r` once the master has authorized the robot's first state.
+fn running(r: Run) -> Run {
     wait_for(Duration::from_secs(60), "the run's first state", || {
         let o = fleet(
             &["status", "--json", "--run", r.out.to_str()?],
@@ -303,21 +306,12 @@ fn up(name: &str) -> Run {
             .stdout(Stdio::piped())
             .stderr(Stdio::null()),
     );
-    let r = Run {
+    running(Run {
         child,
         run,
         out,
         _dir: dir,
-    };
-    wait_for(Duration::from_secs(60), "the run's first state", || {
-        let o = fleet(
-            &["status", "--json", "--run", r.out.to_str()?],
-            Duration::from_secs(20),
-        );
-        let v: Value = serde_json::from_str(&o.stdout).ok()?;
-        (v["master"]["decision_seq"].as_u64()? >= 2).then_some(())
-    });
-    r
+    })
 }
 
 #[test]

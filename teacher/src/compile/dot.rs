@@ -192,7 +192,11 @@ pub fn to_dot(p: &FleetProgram) -> String {
             }
             _ => format!("{marked}{}", esc(&place.name)),
         };
-        format!("    p{i} [shape=ellipse, label=\"{label}\", fontsize=8, margin=\"0.02,0.01\"];")
+        // The net's own name as the tooltip (the PNML document's name too).
+        format!(
+            "    p{i} [shape=ellipse, label=\"{label}\", tooltip=\"{}\", fontsize=8, margin=\"0.02,0.01\"];",
+            esc(&place.name)
+        )
     };
     let transition_line = |i: usize| {
         let t = &p.net.transitions[i];
@@ -213,8 +217,9 @@ pub fn to_dot(p: &FleetProgram) -> String {
             }
         };
         format!(
-            "    t{i} [shape=box, style=filled, fillcolor={color}, fontcolor=white, label=\"{}\", fontsize=8, height=0.2];",
-            esc(&label)
+            "    t{i} [shape=box, style=filled, fillcolor={color}, fontcolor=white, label=\"{}\", tooltip=\"{}\", fontsize=8, height=0.2];",
+            esc(&label),
+            esc(&t.name)
         )
     };
     for (r, robot) in p.robots.iter().enumerate() {
