@@ -49,6 +49,9 @@ pub const MOTION_THRESHOLD_M: f64 = 0.04;
 pub const BIAS_WALK_MPS2_PER_SQRT_S: f64 = 0.000_4;
 /// The drift bound, in standard deviations of each component's error.
 pub const DRIFT_SIGMAS: f64 = 3.0;
+/// A step between two samples of more than this many median steps is a gap (samples
+/// lost): the smoother knows nothing of the hand's acceleration across it.
+pub const GAP_STEPS: f64 = 5.0;
 /// How fast a still hand may still drift (tremor), m/s: the zero-velocity
 /// measurement's standard deviation.
 const STILL_SPEED_MPS: f64 = 0.005;
@@ -159,6 +162,7 @@ impl HandMotion {
             let white_mps2 = white_noise(samples, anchors);
             let model = Model {
                 accel_psd: white_mps2.powi(2) * step_s,
+                gap_s: GAP_STEPS * step_s,
                 bias_walk_psd: BIAS_WALK_MPS2_PER_SQRT_S.powi(2),
                 zupt_var: STILL_SPEED_MPS.powi(2),
                 v0_var: UNKNOWN_SPEED_MPS.powi(2),

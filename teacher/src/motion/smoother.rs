@@ -11,6 +11,11 @@
 //! and a constant gravity leak are removed exactly; a drifting one only as well as
 //! its walk allows, which the covariance says.
 //!
+//! A gap in the recording (a step of more than [`Model::gap_s`]: samples lost) is
+//! crossed without a measured acceleration: the velocity is carried and its
+//! variance grows by what a hand can do meanwhile ([`GAP_ACCEL_PSD`]), instead of
+//! integrating the two samples around the gap as if they held throughout.
+//!
 //! The three axes share the model and the measurement times, so they share one
 //! covariance; only the means are kept per axis. Positions start at zero (only
 //! differences of position are ever asked for).
@@ -30,7 +35,16 @@ pub struct Model {
     pub v0_var: f64,
     /// Variance of the bias before anything is known, (m/s²)².
     pub b0_var: f64,
+    /// A step longer than this is a gap in the recording (samples lost), seconds:
+    /// what the hand did in it is unknown.
+    pub gap_s: f64,
 }
+
+/// How much a hand may accelerate while nothing is recorded (a gap), as a spectral
+/// density, (m/s²)²·s: a hand's manipulating motions reach about 1 m/s², so after
+/// a gap of a second its velocity is known to no better than ≈ 1 m/s until the next
+/// anchor tells.
+pub const GAP_ACCEL_PSD: f64 = 1.0;
 
 /// The smoothed estimate of one hand.
 #[derive(Debug, Clone, Default)]
@@ -74,7 +88,9 @@ fn predict(p: &Sym, h: f64, m: &Model) -> Sym {
     let [u0, u1, u2] = times_ft(p, h);
     let (h2, h3) = (h * h, h * h * h);
     let (h4, h5) = (h3 * h, h3 * h2);
-    let (a, b) = (m.accel_psd, m.bias_walk_psd);
+    // Across a gap the acceleration in between was not measured at all.
+    let a = m.accel_psd + if h > m.gap_s { GAP_ACCEL_PSD } else { 0.0 };
+    let b = m.bias_walk_psd;
     [
         u0[0] + h * u0[1] - c * u0[2] + a * h3 / 3.0 + b * h5 / 20.0,
         u1[0] + h * u1[1] - c * u1[2] + a * h2 / 2.0 + b * h4 / 8.0,
@@ -167,7 +183,13 @@ impl Smoothed {
             let h = step_s(k);
             let c = 0.5 * h * h;
             std::array::from_fn(|axis| {
-                let u = 0.5 * (accel_mps2[k][axis] + accel_mps2[k + 1][axis]);
+                // Across a gap no acceleration is known: the velocity is carried
+                // (and its variance grows, `predict`).
+                let u = if h > m.gap_s {
+                    x[axis][2]
+                } else {
+                    0.5 * (accel_mps2[k][axis] + accel_mps2[k + 1][axis])
+                };
                 let [pos, vel, bias] = x[axis];
                 [pos + h * vel + c * (u - bias), vel + h * (u - bias), bias]
             })
@@ -292,11 +314,34 @@ mod tests {
     fn model() -> Model {
         Model {
             accel_psd: 0.01f64.powi(2) * 0.035,
+            gap_s: f64::INFINITY,
             bias_walk_psd: 0.0004f64.powi(2),
             zupt_var: 0.005f64.powi(2),
             v0_var: 0.3f64.powi(2),
             b0_var: 0.3f64.powi(2),
         }
+    }
+
+    /// A still hand whose glove loses a second of samples, the last reading before
+    /// the gap a jolt: integrated as if it held through the gap, it is a motion of
+    /// a quarter metre per second; as a gap, nothing is claimed.
+    #[test]
+    fn a_gap_is_crossed_without_integrating_its_edges() {
+        let mut t = Vec::new();
+        let mut a = Vec::new();
+        for k in 0..40 {
+            t.push(k as f64 * 35.0 + if k >= 20 { 1000.0 } else { 0.0 });
+            a.push(if k == 19 { [0.5, 0.0, 0.0] } else { [0.0; 3] });
+        }
+        let still: Vec<bool> = (0..40).map(|k| k < 5).collect();
+        let after = |m: &Model| Smoothed::run(&t, &a, &still, m).velocity_mps(25)[0].abs();
+        let blind = after(&model());
+        let gapped = after(&Model {
+            gap_s: 0.175,
+            ..model()
+        });
+        assert!(blind > 0.2, "integrated through the gap: {blind} m/s");
+        assert!(gapped < 0.05, "crossed as a gap: {gapped} m/s");
     }
 
     /// A 1 s rest, a 30 cm minimum-jerk move along x in `move_s`, a 1 s rest, with a
