@@ -417,6 +417,43 @@ fn pace_slows_a_lockstep_manifest_to_the_factor_asked() {
     );
 }
 
+/// Numeric flags are range-checked as the command line is read (a red-team find:
+/// `--timeout-s nan` and `1e30` panicked): a usage error naming the flag, nothing
+/// started.
+#[test]
+fn numeric_flags_out_of_range_are_usage_errors() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (flag, value) in [
+        ("--timeout-s", "nan"),
+        ("--timeout-s", "1e30"),
+        ("--timeout-s", "0"),
+        ("--pace", "inf"),
+    ] {
+        let run = run_id("numflag");
+        let o = fleet_up(
+            &shipped("task1.toml"),
+            &dir.path().join("never"),
+            &run,
+            &[flag, value],
+            Duration::from_secs(60),
+        );
+        assert_eq!(o.code(), Some(2), "{flag} {value}: {}", o.stderr);
+        assert!(
+            o.stderr.contains(flag) && !o.stderr.contains("panicked"),
+            "{flag} {value}: {}",
+            o.stderr
+        );
+        assert!(
+            !dir.path().join("never").exists(),
+            "{flag} {value}: nothing made"
+        );
+        assert!(
+            processes_with(&run).is_empty(),
+            "{flag} {value}: nothing started"
+        );
+    }
+}
+
 #[test]
 fn every_shipped_manifest_loads_and_the_paced_ones_are_paced() {
     use manyhands_deploy::manifest::Manifest;

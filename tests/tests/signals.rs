@@ -262,9 +262,20 @@ fn the_launcher_sent_sigint_stops_the_fleet_as_the_operator() {
 #[test]
 fn a_second_sigint_kills_at_once_and_says_what_it_left() {
     let _guard = fleet_lock();
-    let r = start("l2int");
+    let mut r = start("l2int");
     r.signal("fleet", Signal::SIGINT);
-    r.signal("fleet", Signal::SIGINT);
+    // A second ^C while the fleet stops. Two signals sent back to back may reach
+    // the launcher as one (a pending signal is not queued twice), so it is sent
+    // again until the launcher has ended: every one after the first hurries it.
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    while r.child.child().try_wait().expect("the launcher").is_none() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the launcher never ended"
+        );
+        r.signal("fleet", Signal::SIGINT);
+        std::thread::sleep(Duration::from_millis(5));
+    }
     let (got, result) = r.end();
     assert_eq!(got, Some(130), "{result:#}");
     assert_eq!(result["ended"]["by"], "operator");
