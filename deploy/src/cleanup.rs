@@ -68,11 +68,17 @@ pub fn clean_dir(dir: &Path) -> std::io::Result<Option<Cleaned>> {
         "the launcher (fleet, pid {pid}) died before the run ended; its processes died with it"
     );
     let program = std::fs::read(dir.join("task.fleet"))
-        .ok()
-        .and_then(|b| manyhands_shared::program::decode_program(&b).ok());
-    let journal = program
-        .as_ref()
-        .and_then(|(p, _)| crate::result::from_journal(&dir.join("journal.mhj"), p).ok());
+        .map_err(|e| format!("cannot read task.fleet: {e}"))
+        .and_then(|b| {
+            manyhands_shared::program::decode_program(&b).map_err(|e| format!("task.fleet: {e}"))
+        });
+    let (program, journal, journal_error) = match program {
+        Ok(p) => match crate::result::from_journal(&dir.join("journal.mhj"), &p.0) {
+            Ok(j) => (Some(p), Some(j), None),
+            Err(e) => (Some(p), None, Some(format!("{e:#}"))),
+        },
+        Err(e) => (None, None, Some(e)),
+    };
     let world: Value = std::fs::read(dir.join("world").join("world-result.json"))
         .ok()
         .and_then(|b| serde_json::from_slice(&b).ok())
@@ -106,7 +112,7 @@ pub fn clean_dir(dir: &Path) -> std::io::Result<Option<Cleaned>> {
         "resources": {},
         "leftovers_removed": removed,
         "cleaned_up": removed,
-        "journal": {"records": j.records, "sequence_ok": j.sequence_ok, "torn": j.torn, "masters": j.masters, "closed": j.closed, "error": null},
+        "journal": {"records": j.records, "sequence_ok": j.sequence_ok, "torn": j.torn, "masters": j.masters, "closed": j.closed, "error": journal_error},
         "world": world,
     });
     manyhands_shared::fsutil::write_atomic(

@@ -137,21 +137,25 @@ pub fn from_journal(path: &Path, program: &FleetProgram) -> anyhow::Result<FromJ
     Ok(out)
 }
 
-/// What each robot was doing at robot time `t_s`, from the states as they ran:
-/// `lift-1 in "hold"`, `lift-2 finished`, `parallel-1 not started`.
-pub fn robots_at(states: &[StateRun], robots: &[String], t_s: f64) -> Vec<String> {
+/// What each robot was doing at robot time `t_s`, from the states as they ran;
+/// `robots` are `(id, name of its program's last state)`: `lift-1 in "hold"`,
+/// `lift-2 finished` (its last state had ended), `lift-3 after "grasp"` (between
+/// states: waiting for another robot, or stopped), `parallel-1 not started`.
+pub fn robots_at(states: &[StateRun], robots: &[(String, String)], t_s: f64) -> Vec<String> {
     robots
         .iter()
-        .map(|r| {
+        .map(|(r, last)| {
             let mine: Vec<&StateRun> = states.iter().filter(|s| &s.robot == r).collect();
             let now = mine
                 .iter()
                 .rev()
                 .find(|s| s.start_s <= t_s && s.end_s.is_none_or(|e| t_s < e));
-            match now {
-                Some(s) => format!("{r} in {:?}", s.state),
-                None if mine.iter().any(|s| s.start_s <= t_s) => format!("{r} finished"),
-                None => format!("{r} not started"),
+            let before = mine.iter().rev().find(|s| s.start_s <= t_s);
+            match (now, before) {
+                (Some(s), _) => format!("{r} in {:?}", s.state),
+                (None, Some(s)) if &s.state == last => format!("{r} finished"),
+                (None, Some(s)) => format!("{r} after {:?}", s.state),
+                (None, None) => format!("{r} not started"),
             }
         })
         .collect()
@@ -167,7 +171,7 @@ pub fn why_failed(
     closed_reason: &str,
     not_fired: &[String],
     states: &[StateRun],
-    robots: &[String],
+    robots: &[(String, String)],
 ) -> Option<String> {
     let world_ok = world["success"].as_bool() == Some(true);
     if world_ok && completed == Some(true) && not_fired.is_empty() {
@@ -177,7 +181,10 @@ pub fn why_failed(
     if !world_ok {
         let mut s = match world["why_not"].as_str() {
             Some(w) => format!("the task is not done: {w}"),
-            None => "the task is not done (the world said no more)".to_string(),
+            None => format!(
+                "the task is not done ({})",
+                world["error"].as_str().unwrap_or("the world said no more")
+            ),
         };
         if let Some(t) = world["fell_at_s"].as_f64() {
             s.push_str(&format!(
@@ -217,11 +224,12 @@ mod why_tests {
             st("lift-1", "pull", 10.0, Some(14.0)),
             st("lift-1", "hold", 14.0, Some(17.5)),
             st("lift-2", "pull", 10.0, Some(14.0)),
+            st("lift-3", "grasp", 20.0, Some(21.0)),
         ];
         let robots = [
-            "lift-1".to_string(),
-            "lift-2".to_string(),
-            "lift-3".to_string(),
+            ("lift-1".to_string(), "hold".to_string()),
+            ("lift-2".to_string(), "pull".to_string()),
+            ("lift-3".to_string(), "grasp".to_string()),
         ];
         let world = json!({
             "success": false,
@@ -245,6 +253,11 @@ mod why_tests {
         );
         let ok = json!({"success": true});
         assert_eq!(why_failed(&ok, Some(true), "", &[], &states, &robots), None);
+        // Between states (its program goes on after "pull"): not finished.
+        assert_eq!(
+            robots_at(&states, &[("lift-2".into(), "release".into())], 15.0),
+            ["lift-2 after \"pull\""]
+        );
         assert_eq!(
             why_failed(
                 &ok,

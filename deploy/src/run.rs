@@ -287,7 +287,15 @@ fn assemble_result(sup: &Supervisor, hash: &ProgramHash, end: &End, wall_s: f64)
     };
     let mut faults = sup.process_faults.clone();
     faults.extend(journal.faults.iter().cloned());
-    let ids: Vec<String> = program.robots.iter().map(|r| r.id.clone()).collect();
+    let ids: Vec<(String, String)> = program
+        .robots
+        .iter()
+        .zip(&program.machines)
+        .map(|(r, m)| {
+            let last = m.states.last().map(|s| s.name.clone()).unwrap_or_default();
+            (r.id.clone(), last)
+        })
+        .collect();
     let why = crate::result::why_failed(
         &world,
         completed,

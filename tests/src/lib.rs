@@ -236,26 +236,38 @@ pub fn fleet_lock() -> std::sync::MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// A TCP port free on 127.0.0.1 at the time of asking, below the kernel's
-/// ephemeral range (32768–60999 by default): a port the kernel hands out for
-/// port 0 may meanwhile go to the launcher's own link proxies or to an outgoing
-/// connection's source, and the master then cannot listen on it. Each test
-/// process starts at its own place in 20000–32000 and never asks for a port
-/// twice.
+/// A TCP port free on 127.0.0.1 at the time of asking, outside the kernel's
+/// ephemeral range (`/proc/sys/net/ipv4/ip_local_port_range`, 32768–60999 by
+/// default): a port the kernel hands out for port 0 may meanwhile go to the
+/// launcher's own link proxies or to an outgoing connection's source, and the
+/// master then cannot listen on it. The ports below that range are used (above
+/// it when it starts too low); each test process starts at its own place and
+/// never asks for a port twice.
 pub fn free_port() -> u16 {
     use std::sync::atomic::{AtomicU32, Ordering};
-    const LO: u32 = 20_000;
-    const SPAN: u32 = 12_000;
     static NEXT: AtomicU32 = AtomicU32::new(0);
-    let start = (std::process::id().wrapping_mul(2_654_435_761)) % SPAN;
-    for _ in 0..SPAN {
+    let (eph_lo, eph_hi) = std::fs::read_to_string("/proc/sys/net/ipv4/ip_local_port_range")
+        .ok()
+        .and_then(|t| {
+            let mut it = t.split_whitespace().map(|x| x.parse::<u32>().ok());
+            Some((it.next()??, it.next()??))
+        })
+        .unwrap_or((32_768, 60_999));
+    let (lo, hi) = if eph_lo >= 12_000 {
+        (eph_lo.saturating_sub(12_000).max(1_024), eph_lo)
+    } else {
+        (eph_hi + 1, 65_536)
+    };
+    let span = (hi - lo).max(1);
+    let start = std::process::id().wrapping_mul(2_654_435_761) % span;
+    for _ in 0..span {
         let k = NEXT.fetch_add(1, Ordering::Relaxed);
-        let port = (LO + (start + k) % SPAN) as u16;
+        let port = (lo + (start + k) % span) as u16;
         if std::net::TcpListener::bind(("127.0.0.1", port)).is_ok() {
             return port;
         }
     }
-    panic!("no free TCP port in {LO}–{}", LO + SPAN)
+    panic!("no free TCP port in {lo}–{hi}")
 }
 
 /// A run id unique to this test process and `name`.

@@ -66,8 +66,13 @@ pub struct Success {
     pub at_achievement: Option<Measures>,
     /// Whether the predicate holds at the last update.
     pub holds_at_end: bool,
-    /// The last tick at which the predicate stopped holding, if it ever did.
+    /// The tick at which the task came undone: the first at which the predicate
+    /// stopped holding after it was achieved (`None` when it never was, or never
+    /// stopped holding since).
     pub fell_at_tick: Option<u64>,
+    /// The last tick at which the predicate stopped holding, achieved or not.
+    #[serde(skip)]
+    last_fall_tick: Option<u64>,
     /// Largest tilt seen, degrees.
     pub max_tilt_deg: f32,
     /// Largest clearance seen, metres.
@@ -89,6 +94,7 @@ impl Success {
             at_achievement: None,
             holds_at_end: false,
             fell_at_tick: None,
+            last_fall_tick: None,
             max_tilt_deg: 0.0,
             max_clearance_m: 0.0,
             max_hinge_deg: 0.0,
@@ -138,7 +144,11 @@ impl Success {
             failing.join("; ")
         };
         Some(
-            match (self.achieved_at_tick, self.fell_at_tick, self.since) {
+            match (
+                self.achieved_at_tick,
+                self.fell_at_tick.or(self.last_fall_tick),
+                self.since,
+            ) {
                 (Some(done), Some(fell), _) => format!(
                     "{at_end}; it held from {:.2} s and stopped holding at {:.2} s",
                     s(done + 1 - HOLD_TICKS),
@@ -184,7 +194,10 @@ impl Success {
                 self.at_achievement = Some(m);
             }
         } else if self.since.take().is_some() {
-            self.fell_at_tick = Some(tick);
+            self.last_fall_tick = Some(tick);
+            if self.achieved_at_tick.is_some() && self.fell_at_tick.is_none() {
+                self.fell_at_tick = Some(tick);
+            }
         }
     }
 

@@ -67,16 +67,25 @@ pub struct PlannedState {
 /// A release after a flip or a lowering is setting the object down and is kept.
 pub const ENDS_HOLDING: &str = "the demonstration's end: the hand let go of an object it had not set down, so the robot keeps holding it";
 
-/// Whether the robot's last state, a release of primitive `p` after `previous`, is
-/// the person letting go after the task rather than a part of it ([`ENDS_HOLDING`]).
-fn ends_holding(previous: Option<Primitive>, p: Primitive) -> bool {
-    p == Primitive::Release
-        && previous.is_some_and(|q| {
-            !matches!(
-                q,
-                Primitive::Flip { .. } | Primitive::Lower { .. } | Primitive::Release
-            )
-        })
+/// Whether the robot's last state, a release of primitive `p`, is the person
+/// letting go after the task rather than a part of it ([`ENDS_HOLDING`]);
+/// `before` is what the same hand did before it, latest first. The release is
+/// part of the task when it sets the object down: right after a flip (the flipped
+/// object is set down standing, [`templates::release_after_flip`]), or after a
+/// lowering, a pause between them or not (the object was put down). A flipped
+/// object the hand then held still was kept up; letting go of it after that is the
+/// demonstration's end.
+fn ends_holding(before: &[Primitive], p: Primitive) -> bool {
+    if p != Primitive::Release {
+        return false;
+    }
+    if matches!(before.first(), Some(Primitive::Flip { .. }) | None) {
+        return false;
+    }
+    !matches!(
+        before.iter().find(|q| **q != Primitive::Hold),
+        Some(Primitive::Lower { .. } | Primitive::Release)
+    )
 }
 
 /// One robot's plan.
@@ -193,24 +202,31 @@ pub fn map(
                 });
             }
         }
-        let mut previous = None;
+        // What each hand did so far, in order.
+        let mut done: Vec<(Hand, Primitive)> = Vec::new();
         for (k, f) in feats.iter().enumerate() {
             let read = primitive_of(f, forward);
             let last = k + 1 == feats.len();
-            let note = (last && ends_holding(previous, read)).then_some(ENDS_HOLDING);
+            let before: Vec<Primitive> = done
+                .iter()
+                .rev()
+                .filter(|(h, _)| *h == f.hand)
+                .map(|(_, q)| *q)
+                .collect();
+            done.push((f.hand, read));
+            let note = (last && ends_holding(&before, read)).then_some(ENDS_HOLDING);
             let p = if note.is_some() {
                 Primitive::Hold
             } else {
                 read
             };
             let demo_ms = f.end_ms - f.start_ms;
-            let steps = match (previous, p) {
-                (Some(Primitive::Flip { .. }), Primitive::Release) => {
-                    templates::release_after_flip(t, demo_ms)
-                }
+            // A release right after a flip sets the flipped object down.
+            let after_flip = matches!(before.first(), Some(Primitive::Flip { .. }));
+            let steps = match p {
+                Primitive::Release if after_flip => templates::release_after_flip(t, demo_ms),
                 _ => templates::steps_for(p, t, demo_ms),
             };
-            previous = Some(read);
             let (expected_ms, deadline_ms) = templates::timing(demo_ms);
             planned.push(PlannedState {
                 name: unique(&mut names, &f.name),
@@ -415,6 +431,9 @@ pub fn apply_unchecked(m: &mut Mapping, file: &MappingFile) {
             })
             .collect();
         state.from = StepsFrom::MappingFile;
+        // The file's steps are what the robot does now, whatever the template's
+        // reason was.
+        state.note = None;
     }
 }
 
@@ -470,5 +489,38 @@ impl Mapping {
             .find(|r| r.id == robot)
             .map(|r| r.states.iter().map(|s| s.primitive).collect())
             .unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_last_release_is_kept_only_after_setting_the_object_down() {
+        let lift = Primitive::Lift {
+            dz: 0.15,
+            forward: 0.0,
+        };
+        let lower = Primitive::Lower { dz: 0.15 };
+        let flip = Primitive::Flip {
+            dz: 0.3,
+            forward: 0.0,
+        };
+        use Primitive::{Grasp, Hold, Release};
+        // Latest first. Lifted and let go (task 3): the robot keeps holding.
+        assert!(ends_holding(&[Hold, lift, Grasp], Release));
+        assert!(ends_holding(&[lift, Grasp], Release));
+        // Set down first, even with a pause before letting go: the release stays.
+        assert!(!ends_holding(&[lower, lift], Release));
+        assert!(!ends_holding(&[Hold, lower, lift], Release));
+        // Right after a flip: set down standing. Held still after the flip: kept up.
+        assert!(!ends_holding(&[flip], Release));
+        assert!(ends_holding(&[Hold, flip], Release));
+        // Only ever held (a grasp read as a hold) and let go: keeps holding.
+        assert!(ends_holding(&[Hold], Release));
+        // A release with nothing before it, or a state that is not a release.
+        assert!(!ends_holding(&[], Release));
+        assert!(!ends_holding(&[lift], Hold));
     }
 }

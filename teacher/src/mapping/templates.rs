@@ -11,7 +11,7 @@
 //! | flip | lift up, the base following the object's pull (until it has risen by the demonstrated height, or the lift stalls at the top of the object's arc), then creep forward a short push (until the base has travelled 10 cm) so the object passes its balance point |
 //! | lower | lift down (until it has fallen by the demonstrated height) |
 //! | move | move forward or backward (until the base has travelled the demonstrated distance) |
-//! | release | open the jaws (until reached); after a flip, set the object down first ([`release_after_flip`]); as a robot's last state with the object not set down, hold instead (the person let go after the task: [`super::ENDS_HOLDING`]) |
+//! | release | open the jaws (until reached); after a flip, set the object down first ([`release_after_flip`]); as a robot's last state of an object not set down (not right after a flip, nor after a lowering), hold instead (the person let go after the task: [`super::ENDS_HOLDING`]) |
 //!
 //! Speeds follow the demonstration: the demonstrated displacement over the state's
 //! duration times the program's time scale, clamped to what a small robot does

@@ -41,9 +41,12 @@ pub struct Model {
 }
 
 /// How much a hand may accelerate while nothing is recorded (a gap), as a spectral
-/// density, (m/s²)²·s: a hand's manipulating motions reach about 1 m/s², so after
-/// a gap of a second its velocity is known to no better than ≈ 1 m/s until the next
-/// anchor tells.
+/// density, (m/s²)²·s: after a gap of `h` seconds the velocity is known to no
+/// better than √h m/s (1 m/s after a second, 0.45 m/s after 0.2 s — a hand's
+/// manipulating motions reach about that) until the next anchor tells. Only the
+/// velocity's and position's variances grow: the bias's coupling to them across
+/// the gap is kept as for a measured step, which errs on the side of trusting the
+/// bias estimate a little too much right after a gap.
 pub const GAP_ACCEL_PSD: f64 = 1.0;
 
 /// The smoothed estimate of one hand.

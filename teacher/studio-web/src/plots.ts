@@ -78,6 +78,8 @@ export class Plots {
   /** Called to shade the selected state, [start, end] ms. */
   highlight: () => { hand: Hand; span: [number, number] } | null = () => null;
   readonly firstRender: Promise<void>;
+  /** Called after the plots were laid out again and resized to it. */
+  onLayout: () => void = () => {};
 
   constructor(private clock: Clock) {
     this.el = document.createElement("div");
@@ -107,6 +109,7 @@ export class Plots {
       if (w > 0 && w !== laidOut) {
         laidOut = w;
         this.resize();
+        this.onLayout();
       }
     }).observe(this.el);
     this.onView();

@@ -109,7 +109,9 @@ export class TeachView {
     this.plots.mount();
     this.plots.redraw();
     void this.plots.firstRender.then(() => this.lanes.align(this.plots.plotArea()));
-    window.addEventListener("resize", () => this.lanes.align(this.plots.plotArea()));
+    // The lanes follow the plots' drawn area whenever it is laid out again (a
+    // window resized, the tab shown after the page opened on another one).
+    this.plots.onLayout = () => this.lanes.align(this.plots.plotArea());
     this.onEditor("edit");
     this.offerBackup();
   }
