@@ -169,6 +169,12 @@ pub struct TeachingMcap {
 /// silently shortened recording.
 pub fn read_teaching_mcap(bytes: &[u8], origin: &str) -> Result<TeachingMcap, DemoError> {
     let err = |reason: String| mcap_error(origin, reason);
+    // The crate reserves what a record announces before it checks it.
+    super::mcap_lengths::check(bytes).map_err(|e| {
+        err(format!(
+            "not a complete MCAP file (truncated or corrupt): {e}"
+        ))
+    })?;
     let summary = mcap::Summary::read(bytes)
         .map_err(|e| {
             err(format!(

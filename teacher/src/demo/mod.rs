@@ -10,6 +10,7 @@
 pub mod error;
 pub mod frames_csv;
 pub mod glove_csv;
+pub mod mcap_lengths;
 pub mod mcap_store;
 pub mod synthetic;
 
