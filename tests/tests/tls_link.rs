@@ -68,13 +68,13 @@ fn flood(session: Session, key: &'static str) -> std::thread::JoinHandle<u64> {
     })
 }
 
-#[test]
-fn a_tls_link_carries_traffic_both_ways_at_once_without_closing() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let pki = dir.path().join("pki");
+/// A pki directory under `dir` for fleet `fleet`: a router listening on 127.0.0.1
+/// and a client.
+fn router_and_client(dir: &std::path::Path, fleet: &str) -> std::path::PathBuf {
+    let pki = dir.join("pki");
     make_dir(
         &pki,
-        "tlslink",
+        fleet,
         &[
             Identity {
                 name: "router".into(),
@@ -87,6 +87,13 @@ fn a_tls_link_carries_traffic_both_ways_at_once_without_closing() {
         ],
     )
     .expect("certificates");
+    pki
+}
+
+#[test]
+fn a_tls_link_carries_traffic_both_ways_at_once_without_closing() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pki = router_and_client(dir.path(), "tlslink");
     let endpoint = format!("tls/127.0.0.1:{}", free_port());
     let router = open(
         &Role::Router {
@@ -182,22 +189,7 @@ fn a_tls_link_carries_traffic_both_ways_at_once_without_closing() {
 fn junk_connections_keep_no_new_session_out() {
     use std::io::Write;
     let dir = tempfile::tempdir().expect("temp dir");
-    let pki = dir.path().join("pki");
-    make_dir(
-        &pki,
-        "tlsjunk",
-        &[
-            Identity {
-                name: "router".into(),
-                listens_on: vec![IpAddr::V4(Ipv4Addr::LOCALHOST)],
-            },
-            Identity {
-                name: "client".into(),
-                listens_on: vec![],
-            },
-        ],
-    )
-    .expect("certificates");
+    let pki = router_and_client(dir.path(), "tlsjunk");
     let port = free_port();
     let endpoint = format!("tls/127.0.0.1:{port}");
     let _router = open(
